@@ -1,0 +1,65 @@
+"""Input checks shared by the public functions of :mod:`estimate`.
+
+Each check fails with a sentence that names the argument and the expected
+shape or range (scikit-image's ``_check_data_dim`` pattern).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._errors import InvalidInputError
+
+
+def as_finite_array(value, name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
+    """Return ``value`` as a float64 array, checking finiteness and shape.
+
+    ``shape`` may hold ``None`` for a free dimension, e.g. ``(None, 2)``.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be numeric, got {type(value).__name__}") from exc
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, arr.shape))
+        if not ok:
+            want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+            raise InvalidInputError(f"{name} must have shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} contains NaN or infinite values")
+    return arr
+
+
+def as_symmetric_3x3(value, name: str = "conic", rtol: float = 1e-9) -> np.ndarray:
+    """Return a finite symmetric (..., 3, 3) float64 array or raise."""
+    arr = as_finite_array(value, name)
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        raise InvalidInputError(f"{name} must have shape (..., 3, 3), got {arr.shape}")
+    scale = np.max(np.abs(arr), axis=(-2, -1), keepdims=True)
+    if np.any(scale == 0):
+        raise InvalidInputError(f"{name} is the zero matrix")
+    asym = np.abs(arr - np.swapaxes(arr, -1, -2))
+    if np.any(asym > rtol * scale):
+        raise InvalidInputError(f"{name} is not symmetric (max |Q - Q^T| = {asym.max():.3g})")
+    return 0.5 * (arr + np.swapaxes(arr, -1, -2))
+
+
+def as_intrinsics(K, name: str = "K") -> np.ndarray:
+    """Return an upper-triangular 3x3 intrinsic matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]]."""
+    K = as_finite_array(K, name, (3, 3))
+    if np.any(K[[1, 2, 2], [0, 0, 1]] != 0) or K[2, 2] != 1:
+        raise InvalidInputError(f"{name} must be upper triangular with K[2, 2] = 1, got {K.tolist()}")
+    if K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise InvalidInputError(f"{name} is singular or mirrored: fx = {K[0, 0]}, fy = {K[1, 1]} must be > 0")
+    return K
+
+
+def positive_scalar(value, name: str) -> float:
+    """Return ``value`` as a float, checking that it is finite and > 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
+    if not np.isfinite(x) or x <= 0:
+        raise InvalidInputError(f"{name} must be finite and > 0, got {value!r}")
+    return x

@@ -1,0 +1,1 @@
+"""pytest plugin of circlepose (registered through the ``pytest11`` entry point)."""

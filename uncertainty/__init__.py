@@ -1,0 +1,1 @@
+"""uncertainty: see README.md."""
