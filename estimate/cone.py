@@ -6,8 +6,10 @@ coordinates, ``X^T (K^T Q K) X = 0``. Its reduction to the central form
 ``lambda1 X^2 + lambda2 Y^2 + lambda3 Z^2 = 0`` (eqs. 6-15) is the symmetric
 eigendecomposition of that matrix: the eigenvalues are the roots of the
 discriminating cubic (10) and the eigenvectors the columns of T1 (8), eq. 12.
-We use ``numpy.linalg.eigh`` rather than the cubic and eq. 12, whose
-divisions by ``t2`` and ``g`` fail on symmetric and face-on views.
+We use a symmetric eigensolver (cyclic Jacobi vectorised over the stack,
+``_eigh3.py``; see there why not ``numpy.linalg.eigh``) rather than the cubic
+and eq. 12, whose divisions by ``t2`` and ``g`` fail on symmetric and face-on
+views.
 
 Ordering used throughout: ``lambda1 >= lambda2 > 0 > lambda3``, which puts
 every non-face-on view in the paper's Case II (m = 0, eq. 31) and a face-on
@@ -20,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._eigh3 import eigh3
 from ._errors import DegenerateConicError
 from ._validate import as_finite_array, as_intrinsics
 from .conic import Conic, ellipse_mask, normalize_conic_matrices
@@ -103,7 +106,7 @@ def cone_canonical_form(cones) -> CanonicalCone:
     unless the cone is a real elliptic cone (eq. 28).
     """
     A = np.asarray(cones, dtype=np.float64)
-    w, V = np.linalg.eigh(A)  # ascending
+    w, V = eigh3(A)  # ascending
     # Fix the overall sign so that two eigenvalues are positive (eq. 28).
     flip = w[..., 1] < 0
     w = np.where(flip[..., None], -w[..., ::-1], w)
@@ -113,8 +116,10 @@ def cone_canonical_form(cones) -> CanonicalCone:
         raise DegenerateConicError("cone is not a real elliptic cone (eigenvalue signature is not (+, +, -))")
     lambdas = w[..., ::-1]  # lambda1 >= lambda2 > 0 > lambda3
     R = V[..., ::-1]  # columns e1, e2, e3
-    R = R.copy()
-    R[..., :, 1] *= np.sign(np.linalg.det(R))[..., None]  # flip e2: T1 right-handed (after eq. 12)
+    # Deterministic signs: each of e1, e3 has its largest-magnitude entry positive.
+    big = np.take_along_axis(R, np.argmax(np.abs(R), axis=-2)[..., None, :], axis=-2)
+    R = R * np.sign(big)
+    R[..., :, 1] = np.cross(R[..., :, 2], R[..., :, 0])  # e2 = e3 x e1: T1 right-handed (after eq. 12)
     return CanonicalCone(lambdas, R)
 
 

@@ -50,7 +50,9 @@ def normalize_conic_matrices(Q: np.ndarray) -> np.ndarray:
 def conic_invariants(Q: np.ndarray):
     """Centre (..., 2), value at the centre f0, and the eigenvalues (mu_small,
     mu_large) of ``Q[:2, :2]`` of a stack of conics. Where ``Q[:2, :2]`` is
-    singular the centre and f0 are NaN."""
+    singular the centre and f0 are NaN. A value ``|f0|`` below 64 eps times
+    the magnitude of its terms is round-off (a point or line segment, not an
+    ellipse): it is returned as exactly 0."""
     A2 = Q[..., :2, :2]
     det2 = A2[..., 0, 0] * A2[..., 1, 1] - A2[..., 0, 1] ** 2
     safe = np.where(det2 != 0, det2, np.nan)
@@ -58,6 +60,9 @@ def conic_invariants(Q: np.ndarray):
     cu = -(A2[..., 1, 1] * b2[..., 0] - A2[..., 0, 1] * b2[..., 1]) / safe
     cv = -(A2[..., 0, 0] * b2[..., 1] - A2[..., 0, 1] * b2[..., 0]) / safe
     f0 = Q[..., 2, 2] + b2[..., 0] * cu + b2[..., 1] * cv
+    with np.errstate(invalid="ignore"):
+        noise = 64 * np.finfo(float).eps * (np.abs(Q[..., 2, 2]) + np.abs(b2[..., 0] * cu) + np.abs(b2[..., 1] * cv))
+        f0 = np.where(np.abs(f0) <= noise, 0.0, f0)
     half_tr = 0.5 * (A2[..., 0, 0] + A2[..., 1, 1])
     disc = np.sqrt(np.maximum(half_tr**2 - det2, 0.0))
     mu_large = half_tr + np.where(half_tr >= 0, disc, -disc)
@@ -72,7 +77,7 @@ def ellipse_mask(Q: np.ndarray) -> np.ndarray:
     centre, f0, mu_small, mu_large = conic_invariants(Q)
     with np.errstate(invalid="ignore", divide="ignore"):
         definite = (mu_small * mu_large > 0) & np.isfinite(f0)
-        real = definite & (f0 * mu_large < 0)
+        real = definite & (f0 * mu_large < 0)  # f0 == 0 (a point or segment) fails here
         b = np.sqrt(np.abs(f0 / mu_large))
         scale = 1.0 + np.linalg.norm(np.nan_to_num(centre), axis=-1)
         return real & (b > DEGENERATE_RTOL * scale)

@@ -1,0 +1,173 @@
+"""Bundle adjustment over conics: the circle-aware refinement.
+
+Model (Heikkila 2000, "Geometric camera calibration using circular control
+points", IEEE PAMI 22(10), who fits the exact projected conic instead of a
+point; here with Brown-Conrady distortion handled by undistorting the data).
+For view v in pose group g (rotation R_g = Rodrigues(r_g), translation t_g,
+known stage offset d_v) the front rim of hole h is the circle of radius r
+centred at ``C = R_g (P_h + d_v) + t_g`` with normal ``N = R_g e_z``; its
+image conic under the pinhole K is ``Q_h = estimate.project_circles(C, N, r, K)``
+(exact). The back rim of a plate ``T`` mm thick is the coaxial circle at
+``C - T N``; a ray passes through the (convex) hole iff it crosses both rims,
+so the visible aperture is the intersection of the two ellipses' interiors and
+each edge point lies on whichever rim bounds it there: its signed distance to
+the aperture is ``max(d_front, d_back)`` (positive outside). This is the
+two-rim model of the measuring chain (``estimate/two_rim.py``): the rim a
+point belongs to is the one farther out.
+
+Each edge point ``p`` (distorted pixels) is undistorted with the current
+distortion estimate, ``p_u = K D^-1(K^-1 p)``, and its residual is its
+first-order (Sampson) distance to the rim's conic, ``(p_u^T Q p_u) / |grad|``
+(Sampson 1982; its bias is ``O(d^2 kappa)``, 1e-4 px for 0.05 px noise and a
+40 px hole), converted to a distance in the DISTORTED image, where the noise
+lives, by ``1 / |J^-T n|`` with J the pixel Jacobian of the distortion map and n
+the unit normal, and divided by the point's sigma. The unknowns are the free
+camera parameters (``model.py``) and 6 per pose group; the Jacobian is
+finite-difference with its block-sparse structure (``jac_sparsity``), the
+solver scipy's trust-region reflective least squares with ``x_scale="jac"``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+import scipy.sparse
+
+import estimate
+
+from ._distortion import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+from ._errors import CalibDidNotConvergeError
+from ._rotation import rodrigues
+from .model import CameraModel
+from .views import ViewData
+
+#: Residual (in sigmas) returned for every point when a trial step makes a
+#: rim's image degenerate (the solver then rejects the step).
+_PENALTY = 1e4
+
+
+@dataclass
+class BundleProblem:
+    """The data and model of one bundle adjustment."""
+
+    data: ViewData
+    model: CameraModel
+    thickness_mm: float
+
+    @property
+    def n_camera(self) -> int:
+        return self.model.n_camera
+
+    @property
+    def n_params(self) -> int:
+        return self.n_camera + 6 * self.data.n_groups
+
+    def pack(self, K, dist, rvecs, tvecs) -> np.ndarray:
+        return np.concatenate([self.model.pack(K, dist), np.column_stack([rvecs, tvecs]).ravel()])
+
+    def unpack(self, x: np.ndarray):
+        K, dist = self.model.unpack(x[: self.n_camera])
+        poses = x[self.n_camera :].reshape(-1, 6)
+        return K, dist, poses[:, :3], poses[:, 3:]
+
+    def rim_conics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Front-rim (and back-rim, for a thick plate) conics (H, 3, 3), undistorted px."""
+        K, _, rv, tv = self.unpack(x)
+        R = rodrigues(rv)[self.data.view_group[self.data.hole_view]]
+        t = tv[self.data.view_group[self.data.hole_view]]
+        C = np.einsum("hij,hj->hi", R, self.data.hole_plate_xyz) + t
+        N = R[:, :, 2]
+        r = self.data.plate.hole_radius_mm
+        Qf = estimate.project_circles(C, N, r, K)
+        Qb = estimate.project_circles(C - self.thickness_mm * N, N, r, K) if self.thickness_mm > 0 else None
+        return Qf, Qb
+
+    def signed_distances_px(self, x: np.ndarray) -> np.ndarray:
+        """Signed distance (M,) of each edge point to its hole's visible aperture,
+        in distorted pixels (positive outside)."""
+        K, dist, _, _ = self.unpack(x)
+        d = self.data
+        Qf, Qb = self.rim_conics(x)
+        xy_u = undistort_normalized(pixels_to_normalized(d.points, K), dist)
+        h = np.column_stack([normalized_to_pixels(xy_u, K), np.ones(len(xy_u))])
+        dist_px, normal = _sampson(h, Qf[d.point_hole])
+        if Qb is not None:
+            db, nb = _sampson(h, Qb[d.point_hole])
+            back = db > dist_px
+            dist_px = np.where(back, db, dist_px)
+            normal = np.where(back[:, None], nb, normal)
+        return dist_px / _distortion_metric(xy_u, normal, K, dist)
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        """Weighted residuals (M,): signed distances divided by each point's sigma."""
+        try:
+            return self.signed_distances_px(x) / self.data.point_sigma
+        except estimate.DegenerateConicError:
+            return np.full(len(self.data.points), _PENALTY)
+
+    def sparsity(self) -> scipy.sparse.csr_matrix:
+        """Jacobian structure: every point depends on the camera and its group's pose."""
+        d = self.data
+        m = len(d.points)
+        g = d.view_group[d.point_view]
+        rows = np.repeat(np.arange(m), self.n_camera + 6)
+        cols = np.concatenate([np.tile(np.arange(self.n_camera), (m, 1)), self.n_camera + 6 * g[:, None] + np.arange(6)], axis=1)
+        return scipy.sparse.csr_matrix((np.ones(rows.size), (rows, cols.ravel())), shape=(m, self.n_params))
+
+
+def _sampson(h: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sampson distance (M,) and unit gradient direction (M, 2) of points h
+    (M, 3, homogeneous px) to conics Q (M, 3, 3)."""
+    Qh = np.einsum("mij,mj->mi", Q, h)
+    grad = 2 * Qh[:, :2]
+    norm = np.linalg.norm(grad, axis=1)
+    return np.einsum("mi,mi->m", h, Qh) / norm, grad / norm[:, None]
+
+
+def _distortion_metric(xy_u: np.ndarray, normal: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """``|J_pix^-T n|``: an offset delta along the undistorted normal n is an
+    offset ``delta / |J_pix^-T n|`` from the distorted curve (J_pix = A J A^-1,
+    A the upper-left 2x2 of K, J the normalised distortion Jacobian)."""
+    if not np.any(dist):
+        return np.ones(len(xy_u))
+    A = K[:2, :2]
+    Jpix = A @ distortion_jacobian(xy_u, dist) @ np.linalg.inv(A)
+    w = np.linalg.solve(np.swapaxes(Jpix, 1, 2), normal[..., None])[..., 0]
+    return np.linalg.norm(w, axis=1)
+
+
+@dataclass
+class BundleResult:
+    """The optimum ``x``, its weighted residuals, the Jacobian there and the solver's report."""
+
+    x: np.ndarray
+    residuals: np.ndarray
+    jacobian: scipy.sparse.spmatrix
+    nfev: int
+    status: int
+    message: str
+
+
+def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 200) -> BundleResult:
+    """Minimise the sum of squared weighted residuals from ``x0``.
+
+    Raises :class:`CalibDidNotConvergeError` when the solver gives up.
+    """
+    res = scipy.optimize.least_squares(
+        problem.residuals,
+        x0,
+        jac_sparsity=problem.sparsity(),
+        x_scale="jac",
+        method="trf",
+        ftol=1e-12,
+        xtol=1e-12,
+        gtol=1e-12,
+        max_nfev=max_nfev,
+    )
+    if res.status <= 0 and res.status != 0:
+        raise CalibDidNotConvergeError(f"bundle adjustment failed: {res.message}")
+    if np.any(np.abs(res.fun) >= _PENALTY):
+        raise CalibDidNotConvergeError("bundle adjustment ended on a degenerate camera (a rim is not imaged as an ellipse)")
+    return BundleResult(res.x, res.fun, scipy.sparse.csr_matrix(res.jac), int(res.nfev), int(res.status), str(res.message))

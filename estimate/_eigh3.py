@@ -1,0 +1,65 @@
+"""Symmetric eigendecomposition of stacks of 3x3 matrices by cyclic Jacobi.
+
+Why not ``numpy.linalg.eigh``: on stacks of 3x3 matrices it loops over LAPACK
+calls, 0.09 s per 1e5 matrices here (more than half of ``circle_poses``'
+budget for the 1e6 circles/s floor). Jacobi rotations vectorised over the
+stack, on contiguous per-entry arrays, are faster, and Jacobi computes small
+eigenvalues to high *relative* accuracy (Demmel & Veselic 1992), which is
+what the cone's small eigenvalue lambda3 needs. Results agree with ``eigh``
+to ~1e-15 (tests/test_solver_eigh3.py; speed in bench/bench_pose.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_MAX_SWEEPS = 10
+
+
+def eigh3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (..., 3) in ascending order and orthonormal eigenvectors
+    (..., 3, 3) (columns) of symmetric matrices A (..., 3, 3)."""
+    A = np.asarray(A, dtype=np.float64)
+    shape = A.shape[:-2]
+    flat = A.reshape(-1, 9)
+    # a[i][j] as contiguous 1-D arrays (the upper triangle; symmetry is kept by hand)
+    a = {(i, j): flat[:, 3 * i + j].copy() for i in range(3) for j in range(i, 3)}
+    n = flat.shape[0]
+    v = [[np.full(n, float(i == j)) for j in range(3)] for i in range(3)]  # v[row][col]
+    scale = sum(x * x for x in a.values())
+    tiny = (np.finfo(float).eps ** 2) * scale
+    for _ in range(_MAX_SWEEPS):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        if not np.any(off > tiny):
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            _rotate(a, v, p, q)
+    w = np.stack([a[0, 0], a[1, 1], a[2, 2]], axis=-1)
+    V = np.stack([np.stack(row, axis=-1) for row in v], axis=-2)
+    order = np.argsort(w, axis=-1)
+    w = np.take_along_axis(w, order, axis=-1)
+    V = np.take_along_axis(V, order[:, None, :], axis=-1)
+    return w.reshape(shape + (3,)), V.reshape(shape + (3, 3))
+
+
+def _rotate(a: dict, v: list, p: int, q: int) -> None:
+    """One Jacobi rotation zeroing a[p, q] (Golub & Van Loan, Alg. 8.5.1-8.5.2)."""
+    r = 3 - p - q  # the remaining index
+    apq = a[p, q]
+    d = a[q, q] - a[p, p]
+    # t = tan(rotation angle), the smaller root of t^2 + 2 t d / (2 apq) - 1 = 0,
+    # written without dividing by apq: apq = 0 gives t = 0, d = 0 gives t = +-1.
+    t = (2.0 * apq) * np.copysign(1.0, d) / (np.abs(d) + np.hypot(d, 2.0 * apq) + 1e-300)
+    c = 1.0 / np.sqrt(1.0 + t * t)
+    s = t * c
+    a[p, p] = a[p, p] - t * apq
+    a[q, q] = a[q, q] + t * apq
+    a[p, q] = np.zeros_like(apq)
+    rp, rq = (min(r, p), max(r, p)), (min(r, q), max(r, q))
+    arp, arq = a[rp], a[rq]
+    a[rp] = c * arp - s * arq
+    a[rq] = s * arp + c * arq
+    for row in v:
+        vp, vq = row[p], row[q]
+        row[p] = c * vp - s * vq
+        row[q] = s * vp + c * vq

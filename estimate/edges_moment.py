@@ -1,0 +1,239 @@
+"""Moment-preserving subpixel edges with a locally circular boundary.
+
+Tabatabai & Mitchell (1984) locate an edge by preserving the sample moments
+of the grey levels in a window: with the inside and outside levels ``L_in``
+and ``L_out`` known, the zeroth moment (the window's sum) fixes the area of
+the window that lies inside the boundary,
+
+    A_in = (sum_W I - N L_out) / (L_in - L_out),
+
+and the boundary's position follows from a model of its shape. Their
+operator, and Tchoukanov et al.'s version for ellipses (reference [46] of
+Safaee-Rad et al. 1992), assume a boundary that is locally a circular arc
+rather than a straight line; here the arc is the osculating circle of the
+coarse ellipse (normal ``n`` and radius of curvature ``rho`` at the window),
+and the edge point is the ``d`` that solves
+
+    area(square W  intersect  disc(centre w + (d - rho) n, radius rho)) = A_in,
+
+with the exact area of a disc and an axis-aligned rectangle.
+
+Why a square, pixel-aligned window (rather than Tabatabai-Mitchell's
+fractionally weighted circular mask): the pixels tile it exactly, so on an
+area-sampled image the window's sum *is* the inside area, with no
+quantisation error, and the circular-arc model leaves no curvature bias
+(``circular=False``, a straight edge, shows the bias it removes: about
+``half_width^2 / (6 rho)``). An optical blur G_s before sampling makes the
+window sum the integral of ``G_s * 1_W`` over the disc: where the boundary
+crosses the window's sides the blur's loss and gain differ by the boundary's
+slope there, which pulls the plain operator inwards by up to ``s^2 / (2 rho)``
+depending on the orientation; with ``blur_px = s`` the model integrates the
+blurred window instead (closed form across, Gauss-Legendre along), which
+removes it. The window must hold the blurred transition: keep
+``half_width >= 3 s + 1``.
+
+Noise: the window sum's variance is ``A_in s_in^2 + (N - A_in) s_out^2``; it
+maps to the edge through ``dA/dd`` (the arc's length in the window). Windows
+one pixel apart share most of their pixels: neighbouring points' errors are
+strongly correlated, about ``2 half_width + 1`` points per independent one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import special
+
+from ._errors import InvalidInputError
+from .edges import (
+    EdgePoints,
+    as_image,
+    blob_levels,
+    boundary_pixels,
+    check_count,
+    coarse_conic,
+    ellipse_local_geometry,
+    fit_coarse_ellipse,
+)
+
+#: Radius of curvature (pixels) standing for a straight edge.
+STRAIGHT_RADIUS_PX = 1e4
+
+_BISECTION_STEPS = 48
+
+
+def _arc_primitive(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """P(x) = integral of sqrt(r^2 - t^2) dt from 0 to x, for |x| <= r."""
+    x = np.clip(x, -r, r)
+    return 0.5 * (x * np.sqrt(np.maximum(r * r - x * x, 0.0)) + r * r * np.arcsin(np.clip(x / r, -1, 1)))
+
+
+def _quadrant_area(x: np.ndarray, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Area of {X <= x, Y <= y} inside the disc X^2 + Y^2 <= r^2 (vectorised).
+
+    The integrand over X is ``y + s(X)`` where ``s = sqrt(r^2 - X^2) > |y|``
+    and ``2 s(X)`` (if y >= 0) or 0 (if y < 0) elsewhere.
+    """
+    yc = np.clip(y, -r, r)
+    q = np.sqrt(np.maximum(r * r - yc * yc, 0.0))
+    full = (y >= 0).astype(np.float64)
+    xc = np.clip(x, -r, r)
+    lo = np.minimum(xc, -q)
+    area = full * 2 * (_arc_primitive(lo, r) - _arc_primitive(-r, r))
+    mid = np.clip(xc, -q, q)
+    area += yc * (mid + q) + _arc_primitive(mid, r) - _arc_primitive(-q, r)
+    hi = np.maximum(xc, q)
+    area += full * 2 * (_arc_primitive(hi, r) - _arc_primitive(q, r))
+    return np.where(y <= -r, 0.0, area)
+
+
+def rect_disc_area(x0, x1, y0, y1, r) -> np.ndarray:
+    """Exact area of the rectangle [x0, x1] x [y0, y1] inside the disc of
+    radius ``r`` centred at the origin (all arguments broadcast)."""
+    x0, x1, y0, y1, r = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (x0, x1, y0, y1, r)))
+    return (
+        _quadrant_area(x1, y1, r) - _quadrant_area(x0, y1, r) - _quadrant_area(x1, y0, r) + _quadrant_area(x0, y0, r)
+    )
+
+
+def _window_sums(image: np.ndarray, centres: np.ndarray, h: int) -> np.ndarray:
+    """Sum of the (2h+1)^2 pixels around each integer centre (u, v): a
+    summed-area table (``cv2.integral`` would round float32)."""
+    sat = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
+    sat[1:, 1:] = image.cumsum(0).cumsum(1)
+    u, v = centres[:, 0], centres[:, 1]
+    return sat[v + h + 1, u + h + 1] - sat[v - h, u + h + 1] - sat[v + h + 1, u - h] + sat[v - h, u - h]
+
+
+def _model_area(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int) -> np.ndarray:
+    """Area of the window [-h-1/2, h+1/2]^2 (centred at 0) inside the disc of
+    radius rho whose boundary crosses the normal line at distance d."""
+    o = (d - rho)[:, None] * normals  # disc centre relative to the window centre
+    e = h + 0.5
+    return rect_disc_area(-e - o[:, 0], e - o[:, 0], -e - o[:, 1], e - o[:, 1], rho)
+
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+def _blurred_box_integral(y0, y1, e, s):
+    """Integral over [y0, y1] of the box [-e, e] blurred by a Gaussian of sd s:
+    with Psi(z) = z Phi(z) + phi(z), the primitive of Phi((c - y)/s) is -s Psi((c - y)/s)."""
+    def psi(z):
+        return z * special.ndtr(z) + np.exp(-0.5 * z * z) / np.sqrt(2 * np.pi)
+
+    return s * (psi((e - y0) / s) - psi((e - y1) / s) - psi((-e - y0) / s) + psi((-e - y1) / s))
+
+
+def _model_area_blurred(d, normals, rho, h, s):
+    """Expected window sum (in units of the contrast) of the disc model blurred
+    by a Gaussian of sd s: the integral of (G_s * 1_W) over the disc, by
+    64-point Gauss-Legendre over u of the closed-form integral over v."""
+    o = (d - rho)[:, None] * normals
+    e = h + 0.5
+    a = np.maximum(o[:, 0] - rho, -e - 6 * s)[:, None]
+    b = np.minimum(o[:, 0] + rho, e + 6 * s)[:, None]
+    x = 0.5 * (b - a) * _GL_X + 0.5 * (a + b)  # (N, 64)
+    half = np.sqrt(np.maximum(rho[:, None] ** 2 - (x - o[:, :1]) ** 2, 0.0))
+    inner = _blurred_box_integral(o[:, 1:2] - half, o[:, 1:2] + half, e, s)
+    bx = special.ndtr((e - x) / s) - special.ndtr((-e - x) / s)
+    return 0.5 * (b - a)[:, 0] * np.sum(_GL_W * bx * inner, axis=1)
+
+
+def _solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
+    """Bisection for d with model area = target (monotone increasing in d);
+    returns d and a mask of windows whose target lies in the model's range."""
+    def model(d):
+        return _model_area(d, normals, rho, h) if blur == 0 else _model_area_blurred(d, normals, rho, h, blur)
+
+    lo = np.full(len(target), -(h + 1.0) * np.sqrt(2))
+    hi = -lo
+    ok = (model(lo) < target) & (model(hi) > target)
+    for _ in range(_BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        below = model(mid) < target
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    return 0.5 * (lo + hi), ok
+
+
+def _one_pass(img, conic, levels, h, circular, blur):
+    centres = boundary_pixels(conic, img.shape, margin=h + 1)
+    geo = ellipse_local_geometry(conic, centres.astype(np.float64))
+    rho = geo.radius if circular else np.full(len(centres), STRAIGHT_RADIUS_PX)
+    rho = np.minimum(rho, STRAIGHT_RADIUS_PX)
+    n_pix = (2 * h + 1) ** 2
+    contrast = levels.inside - levels.outside
+    target = (_window_sums(img, centres, h) - n_pix * levels.outside) / contrast
+    d, ok = _solve_offsets(target, geo.normals, rho, h, blur)
+    # Edge points whose window holds both sides of the boundary, unambiguously.
+    ok &= np.abs(d) <= h - 0.5
+    eps = 1e-3
+    slope = (_model_area(d + eps, geo.normals, rho, h) - _model_area(d - eps, geo.normals, rho, h)) / (2 * eps)
+    a_in = np.clip(target, 0, n_pix)
+    var = a_in * levels.sigma_inside**2 + (n_pix - a_in) * levels.sigma_outside**2
+    sigma = np.sqrt(var) / (abs(contrast) * np.maximum(slope, 1e-9))
+    xy = centres + d[:, None] * geo.normals
+    return EdgePoints(
+        xy[ok], geo.normals[ok], sigma[ok], "moment",
+        (levels.inside, levels.outside), np.zeros(int(ok.sum())), int((~ok).sum()),
+    )
+
+
+def moment_edges(
+    image, boundary, *, half_width: int = 4, circular: bool = True, blur_px: float = 0.0, passes: int = 3
+) -> EdgePoints:
+    """Moment-preserving (area) subpixel edges with a circular-arc boundary.
+
+    Parameters
+    ----------
+    image : (H, W) array
+        Grey-level image.
+    boundary : Blob, Ellipse or Conic
+        Coarse boundary, within about a pixel of the edge.
+    half_width : int
+        Window of (2 half_width + 1)^2 pixels; keep it >= 3 sigma_blur + 1 and
+        below the blob's radius.
+    circular : bool
+        Model the boundary in each window as its osculating circle (True,
+        Tchoukanov et al.'s assumption) or as a straight line (False,
+        Tabatabai-Mitchell's; biased inwards by about ``half_width^2 / (6 rho)``
+        on a convex blob).
+    blur_px : float
+        Standard deviation (pixels) of a Gaussian blur of the image before its
+        area sampling (optics, defocus); 0 for an exactly area-sampled image.
+        Blur pulls the plain window sum inwards by up to ``blur^2 / (2 rho)``
+        (orientation-dependent); the model then integrates the blurred window
+        over the disc instead (see :func:`estimate.edges_gradient.estimate_blur_px`).
+    passes : int
+        Passes (the geometry converges about 5x per pass); each after the first
+        takes the normals and curvatures of an
+        ellipse fitted (``cv2.fitEllipseDirect``) to the previous one's points.
+
+    Returns
+    -------
+    EdgePoints
+        One point per boundary pixel, ``method="moment"``.
+
+    References
+    ----------
+    A. J. Tabatabai and O. R. Mitchell, "Edge location to subpixel values in
+    digital imagery", IEEE T-PAMI 6(2), 188-201, 1984.
+    Safaee-Rad et al., IEEE T-RA 8(5), 1992, reference [46].
+    """
+    img = as_image(image)
+    h = int(half_width)
+    if h < 1:
+        raise InvalidInputError(f"half_width must be >= 1, got {half_width}")
+    blur = float(blur_px)
+    if not np.isfinite(blur) or blur < 0:
+        raise InvalidInputError(f"blur_px must be finite and >= 0, got {blur_px}")
+    conic = coarse_conic(boundary)
+    levels = blob_levels(img, conic, inner_px=h + 1.5, outer_px=h + 6.0)
+    points = _one_pass(img, conic, levels, h, circular, blur)
+    for _ in range(max(int(passes), 1) - 1):
+        conic = fit_coarse_ellipse(check_count(points).xy)
+        points = _one_pass(img, conic, levels, h, circular, blur)
+    return check_count(points)
+
+
+__all__ = ["moment_edges", "rect_disc_area"]

@@ -1,0 +1,24 @@
+"""The exception hierarchy of :mod:`experiments`."""
+
+from __future__ import annotations
+
+
+class ExperimentError(Exception):
+    """Base class of every error raised by :mod:`experiments`."""
+
+
+class ConfigError(ExperimentError, ValueError):
+    """A configuration that cannot run: unknown key, bad value, invisible plate.
+    ``key`` is the dotted name of the offending key (``"plate.distance_mm"``)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        self.key = key
+        super().__init__(f"{key}: {message}")
+
+
+class StoreError(ExperimentError):
+    """A result store that is unreadable or belongs to another sweep."""
+
+
+class MissingComponentError(ExperimentError):
+    """A part of the project this command needs does not exist yet."""

@@ -1,0 +1,57 @@
+"""Software versions and the git commit, written beside every run's results."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+#: Distributions whose versions every run records (import name -> distribution).
+DISTRIBUTIONS = {
+    "numpy": "numpy",
+    "scipy": "scipy",
+    "opencv": "opencv-contrib-python-headless",
+    "mitsuba": "mitsuba",
+    "drjit": "drjit",
+    "emcee": "emcee",
+    "dask": "dask",
+    "distributed": "distributed",
+    "circlepose": "circlepose",
+}
+
+
+def _distribution_version(name: str) -> str | None:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def git_commit(path: Path | None = None) -> str | None:
+    """The commit of the repository holding ``path`` (default: this package),
+    with ``+dirty`` when the working tree has changes; None outside git."""
+    where = Path(path) if path else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=5)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
+                               capture_output=True, text=True, timeout=5)
+        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def software_versions() -> dict[str, str | None]:
+    """Versions of numpy, scipy, opencv, mitsuba, drjit, emcee, dask, Python,
+    the platform and the git commit (None where unavailable). Read from the
+    installed distributions' metadata, so nothing heavy is imported."""
+    out: dict[str, str | None] = {k: _distribution_version(v) for k, v in DISTRIBUTIONS.items()}
+    if out["opencv"] is None:
+        out["opencv"] = _distribution_version("opencv-python-headless") or _distribution_version("opencv-python")
+    out["python"] = sys.version.split()[0]
+    out["platform"] = platform.platform()
+    out["git_commit"] = git_commit()
+    return out

@@ -1,0 +1,185 @@
+"""Vectorised ellipse geometry for the propagation: conic <-> ellipse, the
+signed orthogonal distance of points to a stack of ellipses, and the
+geometric (orthogonal-distance) fit whose covariance :func:`uncertainty.linear`
+propagates.
+
+Shape parameters ``e = (cu, cv, p, q, r)``: the ellipse is
+``F(x) = (x - c)^T A (x - c) = 1`` with ``c = (cu, cv)`` (pixels) and
+``A = [[p, q], [q, r]]`` (1 / px^2) positive definite. Unlike (a, b, theta)
+this parameterisation stays regular for a circle (a face-on view), where
+theta is undefined.
+
+Distance derivatives use the envelope theorem: at the foot point X of a point
+P, ``d(P) = N . (P - X)`` with N the outward unit normal, and for any shape
+parameter ``dd/de = (dF/de)(X) / |grad F(X)|`` (the foot point's own motion
+is tangent and drops out at first order). The fit is Gauss-Newton /
+Levenberg-Marquardt on these analytic derivatives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._errors import SolverError
+
+#: Newton iterations of the foot-point solve. Started at the point's
+#: elliptic angle, the error after k steps is ~ (d/b)^(2^k); 3 steps reach (checked against 10 in the tests)
+#: round-off for points within a few pixels of ellipses a few pixels wide.
+FOOT_ITERATIONS = 3
+
+
+def conic_to_shape(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shape parameters (..., 5) of conics (..., 3, 3) and a validity mask (real ellipse)."""
+    Q = np.asarray(Q, dtype=np.float64)
+    A, B, C = Q[..., 0, 0], Q[..., 0, 1], Q[..., 1, 1]
+    D, E, F = Q[..., 0, 2], Q[..., 1, 2], Q[..., 2, 2]
+    det = A * C - B * B
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cu = (B * E - C * D) / det
+        cv = (B * D - A * E) / det
+        f0 = F + D * cu + E * cv  # value at the centre
+        scale = -1.0 / f0
+        valid = (det > 0) & np.isfinite(f0) & (f0 * (A + C) < 0)
+    e = np.stack([cu, cv, A * scale, B * scale, C * scale], axis=-1)
+    return e, valid
+
+
+def shape_to_conic(e: np.ndarray) -> np.ndarray:
+    """Conic matrices (..., 3, 3), unnormalised, of shape parameters (..., 5)."""
+    e = np.asarray(e, dtype=np.float64)
+    cu, cv, p, q, r = (e[..., k] for k in range(5))
+    D = -(p * cu + q * cv)
+    E = -(q * cu + r * cv)
+    F = p * cu * cu + 2 * q * cu * cv + r * cv * cv - 1.0
+    return np.stack([np.stack([p, q, D], -1), np.stack([q, r, E], -1), np.stack([D, E, F], -1)], -2)
+
+
+def shape_axes(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Semi-axes a >= b, and cos/sin of the major axis' angle, of shape parameters (..., 5)."""
+    p, q, r = e[..., 2], e[..., 3], e[..., 4]
+    half = 0.5 * (p + r)
+    disc = np.sqrt(0.25 * (p - r) ** 2 + q * q)
+    mu_small, mu_large = half - disc, half + disc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = 1.0 / np.sqrt(mu_small), 1.0 / np.sqrt(mu_large)
+    phi = 0.5 * np.arctan2(2 * q, p - r) + 0.5 * np.pi  # major axis: eigenvector of the small eigenvalue
+    return a, b, np.cos(phi), np.sin(phi)
+
+
+def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False):
+    """Signed orthogonal distances (..., N) of points (N, 2) or (..., N, 2) to
+    ellipses with shape parameters (..., 5); positive outside.
+
+    With ``with_foot`` also returns the foot points (..., N, 2) and the outward
+    unit normals there (..., N, 2), image frame.
+    """
+    a, b, c, s = (x[..., None] for x in shape_axes(e))
+    dx = points[..., 0] - e[..., 0:1]
+    dy = points[..., 1] - e[..., 1:2]
+    x = c * dx + s * dy
+    y = -s * dx + c * dy
+    t = np.arctan2(a * y, b * x)
+    ab = a * a - b * b
+    for _ in range(FOOT_ITERATIONS):
+        ct, st = np.cos(t), np.sin(t)
+        g = ab * st * ct - x * a * st + y * b * ct
+        gp = ab * (ct * ct - st * st) - x * a * ct - y * b * st
+        t = t - g / np.where(gp != 0, gp, 1e-300)
+    ct, st = np.cos(t), np.sin(t)
+    fx, fy = a * ct, b * st
+    nx, ny = ct / a, st / b
+    norm = np.hypot(nx, ny)
+    nx, ny = nx / norm, ny / norm
+    d = nx * (x - fx) + ny * (y - fy)
+    if not with_foot:
+        return d
+    foot = np.stack([e[..., 0:1] + c * fx - s * fy, e[..., 1:2] + s * fx + c * fy], -1)
+    normal = np.stack([c * nx - s * ny, s * nx + c * ny], -1)
+    return d, foot, normal
+
+
+def distance_jacobian(points: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (..., N) and their analytic Jacobian (..., N, 5) with respect
+    to the shape parameters (envelope theorem, see module docstring)."""
+    d, X, _ = distances(points, e, with_foot=True)
+    xc = X[..., 0] - e[..., 0:1]
+    yc = X[..., 1] - e[..., 1:2]
+    p, q, r = e[..., 2:3], e[..., 3:4], e[..., 4:5]
+    gx = 2 * (p * xc + q * yc)
+    gy = 2 * (q * xc + r * yc)
+    gn = np.hypot(gx, gy)
+    J = np.stack([-gx, -gy, xc * xc, 2 * xc * yc, yc * yc], -1) / gn[..., None]
+    return d, J
+
+
+def algebraic_fit(points: np.ndarray) -> np.ndarray:
+    """Direct least-squares ellipse (Fitzgibbon, Pilu & Fisher 1999, in the
+    numerically stable form of Halir & Flusser 1998) on centred, scaled
+    points; shape parameters (5,). The start of :func:`geometric_fit`."""
+    m = points.mean(axis=0)
+    k = np.sqrt(2.0) / np.sqrt(((points - m) ** 2).sum(axis=1).mean())
+    x, y = ((points - m) * k).T
+    D1 = np.column_stack([x * x, x * y, y * y])
+    D2 = np.column_stack([x, y, np.ones_like(x)])
+    S1, S2, S3 = D1.T @ D1, D1.T @ D2, D2.T @ D2
+    try:
+        T = -np.linalg.solve(S3, S2.T)
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("edge points are degenerate (collinear or coincident): no ellipse fits") from exc
+    M = S1 + S2 @ T
+    M = np.array([M[2] / 2, -M[1], M[0] / 2])
+    w, V = np.linalg.eig(M)
+    V = np.real(V)
+    cond = 4 * V[0] * V[2] - V[1] ** 2
+    ok = np.flatnonzero(cond > 0)
+    if len(ok) == 0:
+        raise SolverError("the direct ellipse fit found no ellipse through the edge points")
+    a1 = V[:, ok[0]]
+    A_, B_, C_ = a1
+    D_, E_, F_ = T @ a1
+    # back to pixel coordinates: x' = k (x - m)
+    Qn = np.array([[A_, B_ / 2, D_ / 2], [B_ / 2, C_, E_ / 2], [D_ / 2, E_ / 2, F_]])
+    Hs = np.array([[k, 0, -k * m[0]], [0, k, -k * m[1]], [0, 0, 1.0]])
+    e, valid = conic_to_shape(Hs.T @ Qn @ Hs)
+    if not valid:
+        raise SolverError("the direct ellipse fit returned a non-ellipse")
+    return e
+
+
+def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterations: int = 30,
+                  tol: float = 1e-12) -> np.ndarray:
+    """Orthogonal-distance (geometric) ellipse fit, vectorised over a stack of
+    point sets: points (..., N, 2), start (..., 5) (default: the algebraic
+    fit, single set only). Levenberg-Marquardt with per-set damping on the
+    analytic Jacobian of :func:`distance_jacobian`. Returns shape parameters
+    (..., 5). Raises :class:`SolverError` when a fit leaves the ellipses."""
+    points = np.asarray(points, dtype=np.float64)
+    e = algebraic_fit(points) if start is None else np.array(np.broadcast_to(start, points.shape[:-2] + (5,)))
+    lam = np.full(e.shape[:-1], 1e-3)
+    d, J = distance_jacobian(points, e)
+    cost = np.sum(d * d, axis=-1)
+    for _ in range(iterations):
+        JtJ = np.einsum("...ni,...nj->...ij", J, J)
+        g = np.einsum("...ni,...n->...i", J, d)
+        scale = np.sqrt(np.einsum("...ii->...i", JtJ))
+        scale = np.where(scale > 0, scale, 1.0)
+        Js = JtJ / (scale[..., :, None] * scale[..., None, :])
+        Js = Js + lam[..., None, None] * np.eye(5)
+        step = -np.linalg.solve(Js, (g / scale)[..., None])[..., 0] / scale
+        trial = e + step
+        _, valid = conic_to_shape(shape_to_conic(trial))
+        valid &= (trial[..., 2] > 0) & (trial[..., 2] * trial[..., 4] > trial[..., 3] ** 2)
+        d_new, J_new = distance_jacobian(points, np.where(valid[..., None], trial, e))
+        cost_new = np.where(valid, np.sum(d_new * d_new, axis=-1), np.inf)
+        better = cost_new < cost
+        e = np.where(better[..., None], trial, e)
+        d = np.where(better[..., None], d_new, d)
+        J = np.where(better[..., None, None], J_new, J)
+        rel = np.where(better, (cost - cost_new) / np.maximum(cost, 1e-300), 0.0)
+        cost = np.where(better, cost_new, cost)
+        lam = np.where(better, lam / 10, lam * 10)
+        if np.all((better & (rel < tol)) | (lam > 1e8)):
+            break
+    if not np.all(np.isfinite(e)):
+        raise SolverError("the geometric ellipse fit diverged")
+    return e

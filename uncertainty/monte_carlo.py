@@ -1,0 +1,194 @@
+"""GUM Supplement 1 (JCGM 101:2008) propagation by Monte Carlo: re-noise,
+re-fit, re-solve.
+
+Model
+-----
+The true boundary points are taken as the foot points, on the fitted
+ellipse, of the measured edge points; each Monte Carlo trial adds isotropic
+Gaussian noise ``N(0, sigma^2 I)`` to them (``sigma`` given, or its residual
+estimate held fixed), re-fits the ellipse geometrically (the same fit as
+:func:`uncertainty.linear`, started at the nominal fit), and re-solves both
+closed-form poses; with a calibration covariance each trial also draws
+(fx, fy, cx, cy[, s]) from ``N(K, cov)``. Solutions are assigned to the
+branches by their normals' closeness to the nominal branches.
+
+Adaptive stopping (JCGM 101, 7.9): trials are run in batches of ``M``; after
+each batch ``h >= 2`` the standard deviations of the per-batch means,
+standard uncertainties and interval ends, divided by ``sqrt(h)``, must all be
+below ``delta / 2``, where ``delta`` is the numerical tolerance of the
+standard uncertainty at ``ndig`` significant digits (7.9.2: u = c 10^l with c
+an ndig-digit integer, delta = 10^l / 2). 7.9.4 asks for M = max(J, 10^4),
+J = 100 / (1 - p) = 2000; ``batch_size`` may be set lower for speed, which
+the result records.
+
+Validation (JCGM 101, Section 8): the GUM interval ``y +- U`` is validated
+against the Monte Carlo (probabilistically symmetric) interval when
+``d_low = |y - U - y_low|`` and ``d_high = |y + U - y_high|`` are both at
+most ``delta``.
+
+Left out: the uncertainty of an estimated sigma (its N - 5 degrees of
+freedom), the calibration's effect on the undistortion of the points.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _chain
+from ._ellipse import distances, geometric_fit
+from ._errors import ConvergenceWarning, SolverError, UncertaintyInputError
+from ._inputs import calibration_covariance, edge_points, intrinsics, optional_positive, positive
+from .angles import POSE_NAMES
+from .linear import LinearResult, fit_shape, linear
+from .summary import PoseSummary, from_samples
+
+
+@dataclass(frozen=True)
+class Validation:
+    """JCGM 101 Section 8 comparison of GUM and Monte Carlo, per parameter (9,)."""
+
+    d_low: np.ndarray
+    d_high: np.ndarray
+    tolerance: np.ndarray
+    validated: np.ndarray
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """GUM-S1 result.
+
+    Attributes
+    ----------
+    modes : tuple of PoseSummary
+        One per branch; estimate = Monte Carlo mean, probabilistically
+        symmetric 95 % intervals.
+    samples : (M, 2, 9) array
+        The pose vectors of every trial.
+    n_trials, n_batches, batch_size : int
+    stabilised : bool
+        Whether the 7.9 rule was met within ``max_trials``.
+    tolerance : (9,) array
+        delta of 7.9.2 per parameter (from branch 0's uncertainties).
+    validation : tuple of Validation
+        Section 8 check per branch against :func:`uncertainty.linear`.
+    """
+
+    modes: tuple[PoseSummary, PoseSummary]
+    samples: np.ndarray
+    n_trials: int
+    n_batches: int
+    batch_size: int
+    stabilised: bool
+    tolerance: np.ndarray
+    validation: tuple[Validation, Validation]
+    linear: LinearResult
+    sigma_px: float
+
+
+def numerical_tolerance(u: np.ndarray, ndig: int) -> np.ndarray:
+    """delta of JCGM 101 7.9.2: u = c 10^l with c an ndig-digit integer, delta = 10^l / 2."""
+    u = np.asarray(u, dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        l = np.floor(np.log10(np.where(u > 0, u, 1e-300))) - (ndig - 1)
+    return 0.5 * 10.0**l
+
+
+def _batch_stats(y: np.ndarray) -> np.ndarray:
+    """(4, 2, 9): mean, std, 2.5 % and 97.5 % quantiles of one batch (M, 2, 9)."""
+    lo, hi = np.quantile(y, [0.025, 0.975], axis=0)
+    return np.stack([y.mean(axis=0), y.std(axis=0, ddof=1), lo, hi])
+
+
+def _run_batch(rng, foot, e, K, Kc, sigma, radius, ref, M) -> np.ndarray:
+    pts = foot[None] + rng.normal(0.0, sigma, (M,) + foot.shape)
+    shapes = geometric_fit(pts, e)
+    Ks = K
+    if Kc is not None:
+        draws = rng.multivariate_normal(np.zeros(len(Kc)), Kc, size=M)
+        Ks = np.broadcast_to(K, (M, 3, 3)).copy()
+        for j, ij in enumerate([(0, 0), (1, 1), (0, 2), (1, 2), (0, 1)][: len(Kc)]):
+            Ks[:, ij[0], ij[1]] += draws[:, j]
+    return _chain.pose_vectors(shapes, Ks, radius, ref)
+
+
+def monte_carlo(points_or_measurement, K, radius: float, sigma: float | None = None, *,
+                K_covariance=None, ndig: int = 2, batch_size: int = 10_000, max_trials: int = 200_000,
+                seed=None) -> MonteCarloResult:
+    """GUM Supplement 1 adaptive Monte Carlo uncertainty of both closed-form poses.
+
+    Parameters
+    ----------
+    points_or_measurement, K, radius, sigma, K_covariance
+        As :func:`uncertainty.linear`.
+    ndig : int
+        Significant digits of the standard uncertainties the adaptive rule
+        must stabilise (JCGM 101, 7.9.2); 1 or 2.
+    batch_size : int
+        Trials per batch (JCGM 101 7.9.4 recommends 10^4).
+    max_trials : int
+        Budget; a :class:`ConvergenceWarning` with the numbers is issued when
+        the rule is not met within it.
+    seed : int or numpy Generator, optional
+
+    Returns
+    -------
+    MonteCarloResult
+
+    References
+    ----------
+    JCGM 101:2008, Evaluation of measurement data -- Supplement 1 to the GUM:
+    propagation of distributions using a Monte Carlo method, 7.9 (adaptive
+    procedure) and 8 (validation of the GUM uncertainty framework).
+    """
+    points = edge_points(points_or_measurement)
+    Kc = calibration_covariance(K, K_covariance)
+    K = intrinsics(K)
+    radius = positive(radius, "radius")
+    sigma = optional_positive(sigma, "sigma")
+    if ndig < 1 or batch_size < 10 or max_trials < 2 * batch_size:
+        raise UncertaintyInputError(f"need ndig >= 1, batch_size >= 10, max_trials >= 2 batch_size; got "
+                                    f"{ndig}, {batch_size}, {max_trials}")
+    rng = np.random.default_rng(seed)
+    lin = linear(points, K, radius, sigma, K_covariance=Kc)
+    e, sigma_used = lin.shape, lin.sigma_px
+    _, foot, _ = distances(points, e, with_foot=True)
+    ref = np.stack([m.estimate[3:6] for m in lin.modes])
+    batches, stats = [], []
+    stabilised = False
+    while len(batches) * batch_size < max_trials:
+        y = _run_batch(rng, foot, e, K, Kc, sigma_used, radius, ref, batch_size)
+        batches.append(y)
+        stats.append(_batch_stats(y))
+        h = len(stats)
+        if h < 2:
+            continue
+        S = np.stack(stats)  # (h, 4, 2, 9)
+        s = S.std(axis=0, ddof=1) / np.sqrt(h)
+        u_all = np.concatenate(batches).std(axis=0, ddof=1)  # (2, 9)
+        delta = numerical_tolerance(u_all, ndig)
+        if np.all(2 * s <= delta[None]):
+            stabilised = True
+            break
+    samples = np.concatenate(batches)
+    if not np.all(np.isfinite(samples)):
+        raise SolverError("a Monte Carlo trial produced a non-finite pose")
+    u_all = samples.std(axis=0, ddof=1)
+    delta = numerical_tolerance(u_all, ndig)
+    if not stabilised:
+        S = np.stack(stats)
+        worst = float(np.max(2 * S.std(axis=0, ddof=1) / np.sqrt(len(stats)) / delta[None]))
+        warnings.warn(f"JCGM 101 7.9 adaptive rule not met after {len(samples)} trials ({len(stats)} batches of "
+                      f"{batch_size}): the worst 2 s / delta is {worst:.3g} (needs <= 1 at ndig = {ndig})",
+                      ConvergenceWarning, stacklevel=2)
+    modes = tuple(from_samples(samples[:, b], POSE_NAMES, extra={"branch": b}) for b in range(2))
+    vals = []
+    for b in range(2):
+        g = lin.modes[b]
+        d_low = np.abs(g.interval[:, 0] - modes[b].interval[:, 0])
+        d_high = np.abs(g.interval[:, 1] - modes[b].interval[:, 1])
+        vals.append(Validation(d_low, d_high, delta[b], (d_low <= delta[b]) & (d_high <= delta[b])))
+    return MonteCarloResult(modes, samples, len(samples), len(stats), batch_size, stabilised, delta[0],
+                            tuple(vals), lin, sigma_used)
