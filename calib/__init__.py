@@ -1,1 +1,39 @@
-"""calib: see README.md."""
+"""calib: camera calibration from images of a plate of circular holes, circle-aware.
+
+Initial value from OpenCV on ellipse centres (``initial.py``), refined by a
+bundle adjustment over the exact projected conics of each hole's rims with
+the two-rim model of thick plates (``bundle.py``), with the covariance of the
+result (``covariance.py``). Imports :mod:`estimate`, never ``render`` or
+``experiments``. Conventions: ``shared/CONVENTIONS.md``.
+"""
+
+from ._errors import (
+    CalibDidNotConvergeError,
+    CalibError,
+    DegenerateViewsError,
+    ImageSizeMismatchError,
+    InvalidCalibInputError,
+    TooFewViewsError,
+    UnidentifiedHolesError,
+)
+from .calibrate import calibrate, calibrate_from_edges
+from .calibration import Calibration
+from .model import CameraModel
+from .plate import Plate
+from .views import View
+
+__all__ = [
+    "CalibDidNotConvergeError",
+    "CalibError",
+    "Calibration",
+    "CameraModel",
+    "DegenerateViewsError",
+    "ImageSizeMismatchError",
+    "InvalidCalibInputError",
+    "Plate",
+    "TooFewViewsError",
+    "UnidentifiedHolesError",
+    "View",
+    "calibrate",
+    "calibrate_from_edges",
+]

@@ -30,5 +30,11 @@ from .two_views import TwoViewSolution, circle_pose_two_views, solve_two_views
 # --- ellipse fitting (fit_*.py) -------------------------------------------
 
 # --- measuring chain (edges, detection, distortion, two-rim, measure) -----
+from .detect import Blob, Detections, Rejection, detect_holes
+from .edges import EdgePoints, subpixel_edges
+from .edges_gradient import estimate_blur_px, gradient_edges
+from .edges_moment import moment_edges
+from .grid import GridIdentification, identify_grid
+from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, measure
 
 __all__ = [name for name in dir() if not name.startswith("_")]

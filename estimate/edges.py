@@ -190,9 +190,11 @@ def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     v0, v1 = max(int(e.cv - r), 0), min(int(e.cv + r) + 1, h)
     vv, uu = np.mgrid[v0:v1, u0:u1]
     pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
-    dist = conic.sampson_distance(pts)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
+        dist = conic.sampson_distance(pts)
     vals = image[v0:v1, u0:u1].ravel()
-    ins = vals[(dist <= -inner_px) & (dist >= -outer_px)]
+    inner_in = min(inner_px, 0.5 * e.b)  # a small blob: its central pixels
+    ins = vals[(dist <= -inner_in) & (dist >= -outer_px)]
     out = vals[(dist >= inner_px) & (dist <= outer_px)]
     if ins.size < 3 or out.size < 3:
         raise ImageError(

@@ -73,7 +73,8 @@ def _maxima(img, conic, sigma, band_px):
     mag = np.hypot(gu, gv)
     vv, uu = np.mgrid[1 : roi.shape[0] - 1, 1 : roi.shape[1] - 1]
     pts = np.column_stack([uu.ravel() + u0, vv.ravel() + v0]).astype(np.float64)
-    near = np.abs(conic.sampson_distance(pts)) <= band_px
+    with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
+        near = np.abs(conic.sampson_distance(pts)) <= band_px
     r, c = vv.ravel()[near], uu.ravel()[near]
     horiz = np.abs(gu[r, c]) >= np.abs(gv[r, c])
     dr, dc = np.where(horiz, 0, 1), np.where(horiz, 1, 0)

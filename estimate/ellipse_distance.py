@@ -65,7 +65,7 @@ def _root_u(z0: np.ndarray, z1: np.ndarray, r0: float) -> np.ndarray:
     eps = 4.0 * np.finfo(float).eps
 
     def tighten(x, lo, hi, g_lo, dg_lo):
-        x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, lo)
+        x = np.where(np.isfinite(x) & (x > lo) & (x <= hi), x, lo)
         g_x, dg_x = G(x)
         # G ~ O(1) near its root, so a negative value at rounding level is a root too:
         # accepting it stops a Newton step that lands on the root from being lost.
@@ -84,10 +84,14 @@ def _root_u(z0: np.ndarray, z1: np.ndarray, r0: float) -> np.ndarray:
         done = (g_lo == 0) | (newton - lo <= eps * lo) | (hi - lo <= eps * hi)
         if np.all(done):
             break
-        lo, hi, g_lo, dg_lo = tighten(newton, lo, hi, g_lo, dg_lo)
-        wide = hi > 2.0 * lo
-        if np.any(wide):  # geometric bisection: halves log(hi/lo) when the bracket is wide
-            lo, hi, g_lo, dg_lo = tighten(np.where(wide, np.sqrt(lo * hi), lo), lo, hi, g_lo, dg_lo)
+        lo_before = lo
+        lo, hi, g_lo, dg_lo = tighten(np.minimum(newton, hi), lo, hi, g_lo, dg_lo)
+        # Bisect where the bracket is wide (geometric mean: halves log(hi/lo)) or
+        # where Newton made no progress (rounding at the root: arithmetic mean).
+        wide, stalled = hi > 2.0 * lo, (lo == lo_before) & ~done
+        if np.any(wide | stalled):
+            mid = np.where(wide, np.sqrt(lo * hi), np.where(stalled, 0.5 * (lo + hi), lo))
+            lo, hi, g_lo, dg_lo = tighten(mid, lo, hi, g_lo, dg_lo)
     return lo
 
 

@@ -184,7 +184,7 @@ def fit_ellipse(
     robust: str | None = None,
     sigma_px: float | None = None,
     weights=None,
-    max_iter: int = 100,
+    max_iter: int = 500,
     tol: float = 1e-12,
     strict: bool = True,
     min_arc_deg: float = 45.0,
@@ -296,16 +296,16 @@ def fit_ellipse(
         scale = sigma if sigma is not None else robust_scale(d_all)
         inliers = np.abs(d_all) <= (thr if thr is not None else 3.0 * scale)
 
-    p, order = _canonical(p)
+    p, _ = _canonical(p)
     e = Ellipse(*(float(x) for x in p))
-    _check_size(e, pts[inliers])
+    _check_size(e, pts[inliers])  # a fit running off to infinity: the arc's fault, not the solver's
+    if not converged and strict:
+        raise FitDidNotConvergeError(f"{method} fit did not converge in {n_iter} iterations (tol = {tol})")
     arc = _arc_deg(pts[inliers], e)
     if arc < min_arc_deg:
         raise InsufficientDataError(
             f"arc too short to define an ellipse: the points cover {arc:.1f} deg of it (< min_arc_deg = {min_arc_deg})"
         )
-    if not converged and strict:
-        raise FitDidNotConvergeError(f"{method} fit did not converge in {n_iter} iterations (tol = {tol})")
     d_in, J = residuals_and_jacobian(pts[inliers], p)
     cov = _covariance(J, w_all[inliers], d_in, sigma)
     try:

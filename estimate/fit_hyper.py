@@ -35,6 +35,7 @@ from .conic import Conic
 from .fit_algebraic import hartley_normalization
 
 _E = np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+_FLOOR = 1e-8
 
 
 def xi_vectors(x: np.ndarray, f0: float = 1.0) -> np.ndarray:
@@ -81,7 +82,7 @@ def hyper_renormalization(x: np.ndarray, max_iter: int = 30, tol: float = 1e-12)
     xi, V0 = xi_vectors(x), v0_matrices(x)
     n = len(x)
     W = np.ones(n)
-    theta_prev = None
+    theta_prev, change_prev = None, np.inf
     for it in range(1, max_iter + 1):
         M = np.einsum("i,ij,ik->jk", W, xi, xi) / n
         M5 = _rank5_pinv(M)
@@ -92,8 +93,12 @@ def hyper_renormalization(x: np.ndarray, max_iter: int = 30, tol: float = 1e-12)
         theta = _smallest_generalized(M, first - second / n**2)
         if theta_prev is not None:
             theta = theta if theta @ theta_prev >= 0 else -theta
-            if np.linalg.norm(theta - theta_prev) < tol:
+            change = np.linalg.norm(theta - theta_prev)
+            # Converged below tol, or at the rounding floor of an ill-conditioned
+            # problem (the change has stopped shrinking while already tiny).
+            if change < tol or (change >= change_prev and change < _FLOOR):
                 return theta, it, True
+            change_prev = change
         theta_prev = theta
         W = 1.0 / np.maximum(np.einsum("j,ijk,k->i", theta, V0, theta), np.finfo(float).tiny)
     return theta, max_iter, False

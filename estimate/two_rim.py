@@ -53,6 +53,7 @@ CORNER_MARGIN_PX = 0.3
 #: Fewest points an arc of the aperture's boundary must keep.
 MIN_POINTS_PER_ARC = 3
 _MAX_OUTER = 10
+_CONTINUATION_STEPS = 4
 
 
 # -- forward model: rim conics and their derivatives -------------------------------
@@ -282,7 +283,9 @@ def _residuals(x, pts, labels, chart, radius, Kinv, distance):
     for rim in (FRONT_RIM, BACK_RIM):
         sel = labels == rim
         if np.any(sel):
-            if not ellipse_mask(Q[rim] / np.linalg.norm(Q[rim])):
+            # Sampson's distance is defined for any conic, so the LM may pass through poses
+            # whose rim images are not ellipses; the exact distance needs an ellipse.
+            if distance == "orthogonal" and not ellipse_mask(Q[rim] / np.linalg.norm(Q[rim])):
                 raise DegenerateConicError("a rim's image is not an ellipse at this pose")
             r[sel], J[sel] = _signed_distance(pts[sel], Q[rim], dQ[rim], distance)
     return r, J
@@ -375,6 +378,21 @@ def _solve(pts, Kinv, radius, start: Circle, thickness, estimate_t, margin, dist
     return _Solution(x, chart, labels, r, outer, n_nfev, ok and settled)
 
 
+def _refine(pts, Kinv, radius, start, thickness, estimate_t, margin, distance) -> _Solution:
+    """Refine one start; if it fails, creep up on the thickness from 0 (the
+    single-ellipse pose is the exact t = 0 solution) in steps of t / 4."""
+    try:
+        if estimate_t:
+            # From a poor start a free t runs away: fit the pose at the nominal t first.
+            start = _circles(_solve(pts, Kinv, radius, start, thickness, False, margin, "sampson"), radius)[0]
+        return _solve(pts, Kinv, radius, start, thickness, estimate_t, margin, distance)
+    except (DegenerateConicError, InsufficientDataError):
+        for k in range(1, _CONTINUATION_STEPS + (1 if estimate_t else 0)):
+            sol = _solve(pts, Kinv, radius, start, thickness * k / _CONTINUATION_STEPS, False, margin, "sampson")
+            start = _circles(sol, radius)[0]
+        return _solve(pts, Kinv, radius, start, thickness, estimate_t, margin, distance)
+
+
 def _start_circles(pts, K, radius, initial) -> list[Circle]:
     if initial is not None:
         if not isinstance(initial, Circle):
@@ -461,16 +479,15 @@ def fit_two_rim_pose(
     solutions, failures = [], []
     for start in _start_circles(pts, K, radius, initial):
         try:
-            if estimate_thickness:
-                # Continuation: from a poor start (the single-ellipse pose) a free t runs
-                # away; fit the pose at the nominal t first, then release t.
-                fixed = _solve(pts, Kinv, radius, start, thickness, False, margin, "sampson")
-                start = _circles(fixed, radius)[0]
-            solutions.append(_solve(pts, Kinv, radius, start, thickness, estimate_thickness, margin, distance))
-        except DegenerateConicError as exc:
-            failures.append(str(exc))
+            solutions.append(_refine(pts, Kinv, radius, start, thickness, estimate_thickness, margin, distance))
+        except (DegenerateConicError, InsufficientDataError) as exc:
+            # One branch may wander off (its rims stop overlapping, or one arc empties)
+            # while the other fits: only when every start fails is the input at fault.
+            failures.append(exc)
     if not solutions:
-        raise FitDidNotConvergeError(f"no branch could be refined: {'; '.join(failures)}")
+        if all(isinstance(e, InsufficientDataError) for e in failures):
+            raise failures[0]
+        raise FitDidNotConvergeError(f"no branch could be refined: {'; '.join(map(str, failures))}")
     rms = [float(np.sqrt(np.mean(s.residuals**2))) for s in solutions]
     order = np.argsort(rms)
     best = solutions[order[0]]

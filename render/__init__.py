@@ -1,1 +1,36 @@
-"""render: see README.md."""
+"""render: physically based synthetic frames of back-lit plates and spheres.
+
+Mitsuba 3 renders of a plate of cylindrical through-holes (a watertight
+numpy mesh) in front of a diffuse back light, seen through a custom sensor
+plugin with OpenCV intrinsics and Brown-Conrady distortion (pinhole or thin
+lens), digitised by an EMVA 1288 sensor model; every frame comes with its
+exact ground truth. Frames and units: ``shared/CONVENTIONS.md``. Importing
+this package sets no Mitsuba variant.
+"""
+
+from ._backend import DEFAULT_VARIANT, SUPPORTED_VARIANTS, check_llvm
+from ._errors import BackendError, FrameIOError, RenderError, SceneError, SettingsError, UnknownPresetError
+from ._mesh import PlateMesh, build_plate_mesh, polygon_sides_for
+from .emva import CCD_1990, CMOS_MODERN, SENSOR_PRESETS, SensorModel, apply_sensor, sensor_preset
+from .frame import Frame
+from .renderer import render, render_from_sidecar, render_radiance, render_to_dir, tile_rows
+from .scene import (
+    CameraSpec,
+    LightSpec,
+    PlateSpec,
+    Pose,
+    Scene,
+    SphereSpec,
+    default_scene,
+    load_scene,
+    look_at_plate,
+    save_scene,
+    scene_from_dict,
+    validate_scene,
+)
+from .truth import FrameTruth, HoleTruth, SphereTruth, frame_truth
+
+#: The sensor model parameters of a scene (alias: the scene's ``sensor`` field).
+SensorSpec = SensorModel
+
+__all__ = [name for name in dir() if not name.startswith("_")]

@@ -103,12 +103,13 @@ def test_analytic_jacobian_matches_finite_differences(distance):
     for rim in (0, 1):
         Q, dQ = rim_conics(x0, chart, RADIUS_MM, Kinv)
         _, J = _signed_distance(pts, Q[rim], dQ[rim], distance)
-        steps = np.array([1e-4, 1e-4, 1e-3, 1e-7, 1e-7, 1e-4])  # mm, mm, mm, rad, rad, mm
+        steps = np.array([1e-3, 1e-3, 1e-3, 1e-4, 1e-4, 1e-3])  # mm, mm, mm, rad, rad, mm
         for k, h in enumerate(steps):
             dx = np.zeros(6)
             dx[k] = h
             plus = _signed_distance(pts, rim_conics(x0 + dx, chart, RADIUS_MM, Kinv)[0][rim], None, distance)[0]
             minus = _signed_distance(pts, rim_conics(x0 - dx, chart, RADIUS_MM, Kinv)[0][rim], None, distance)[0]
             fd = (plus - minus) / (2 * h)
-            # Central differences: truncation ~ h^2 d3/6, round-off ~ 1e-13 px / h.
-            assert np.max(np.abs(J[:, k] - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-7
+            # Central differences: truncation ~ h^2 d3/6 and the conic's round-off
+            # (~1e-12 px) / h both stay below 1e-6 of the derivative at these steps.
+            assert np.max(np.abs(J[:, k] - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9

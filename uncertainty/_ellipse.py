@@ -146,8 +146,8 @@ def algebraic_fit(points: np.ndarray) -> np.ndarray:
     return e
 
 
-def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterations: int = 30,
-                  tol: float = 1e-12) -> np.ndarray:
+def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterations: int = 50,
+                  tol: float = 1e-10) -> np.ndarray:
     """Orthogonal-distance (geometric) ellipse fit, vectorised over a stack of
     point sets: points (..., N, 2), start (..., 5) (default: the algebraic
     fit, single set only). Levenberg-Marquardt with per-set damping on the
@@ -156,6 +156,8 @@ def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterat
     points = np.asarray(points, dtype=np.float64)
     e = algebraic_fit(points) if start is None else np.array(np.broadcast_to(start, points.shape[:-2] + (5,)))
     lam = np.full(e.shape[:-1], 1e-3)
+    rejects = np.zeros(e.shape[:-1], dtype=int)
+    done = np.zeros(e.shape[:-1], dtype=bool)
     d, J = distance_jacobian(points, e)
     cost = np.sum(d * d, axis=-1)
     for _ in range(iterations):
@@ -178,7 +180,10 @@ def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterat
         rel = np.where(better, (cost - cost_new) / np.maximum(cost, 1e-300), 0.0)
         cost = np.where(better, cost_new, cost)
         lam = np.where(better, lam / 10, lam * 10)
-        if np.all((better & (rel < tol)) | (lam > 1e8)):
+        rejects = np.where(better, 0, rejects + 1)
+        # done: a step that no longer lowers the cost by `tol`, or three rejected steps in a row (round-off)
+        done |= (better & (rel < tol)) | (rejects >= 3)
+        if np.all(done):
             break
     if not np.all(np.isfinite(e)):
         raise SolverError("the geometric ellipse fit diverged")

@@ -1,0 +1,186 @@
+"""The front door: calibrate a camera from views of the circle plate.
+
+Pipeline: check and flatten the views (``views.py``); initial value from
+``cv2.calibrateCamera`` on ellipse centres, or the DLT for a single
+stage-moved pose (``initial.py``); refinement by the bundle adjustment over
+conics with the two-rim model for thick plates (``bundle.py``); covariance
+(``covariance.py``). ``method="centres"`` runs the alternative (``centres.py``)
+and ``method="opencv"`` stops at the initial value (the baseline).
+
+Why the conic bundle is the default: it fits the quantity that is measured
+(edge points, with their own sigmas) with the exact image of each rim, so the
+thick-plate aperture, the distortion's effect on each edge and the points'
+weights are all modelled; the centre correction needs a model of how the
+ellipse fit responds to a non-elliptic aperture, and treats centres as
+independent points. On the synthetic sets of ``bench/bench_calib.py`` both
+remove the ellipse-centre bias; see the report for the measured difference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._errors import InvalidCalibInputError
+from .bundle import BundleProblem, refine
+from .calibration import Calibration
+from .centres import refine_centres
+from .covariance import parameter_covariance
+from .initial import InitialCalibration, initial_calibration
+from .model import CameraModel
+from .plate import Plate
+from .views import View, ViewData, flatten_views
+
+METHODS = ("conics", "centres", "opencv")
+
+
+def _pose_names(n_groups: int) -> list[str]:
+    return [f"{p}{g}{a}" for g in range(n_groups) for p in ("r", "t") for a in "xyz"]
+
+
+def _view_poses(data: ViewData, rv: np.ndarray, tv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-view (rvec, tvec) of per-group poses: ``t_v = t_g + R_g d_v``."""
+    from ._rotation import rodrigues
+
+    R = rodrigues(rv)[data.view_group]
+    return rv[data.view_group], tv[data.view_group] + np.einsum("vij,vj->vi", R, data.offsets)
+
+
+def _per_view_rms(data: ViewData, d_px: np.ndarray) -> np.ndarray:
+    pv = data.point_view
+    return np.sqrt(np.bincount(pv, d_px**2, data.n_views) / np.bincount(pv, minlength=data.n_views))
+
+
+def _initial_info(init: InitialCalibration) -> dict:
+    return {
+        "method": init.method,
+        "camera_matrix": init.K.tolist(),
+        "distortion_coefficients": init.dist.tolist(),
+        "rms_px": init.rms_px,
+    }
+
+
+def _from_initial(data: ViewData, cam: CameraModel, init: InitialCalibration, method: str) -> Calibration:
+    """A Calibration holding OpenCV's result (the baseline, or the centre method)."""
+    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]
+    std = init.opencv_std if init.opencv_std is not None else np.full(9, np.nan)
+    keep = [names.index(n) for n in ("fx", "fy", "cx", "cy") + cam.free_dist]
+    rv, tv = init.view_rvecs, init.view_tvecs
+    return Calibration(
+        K=init.K.copy(),
+        dist_coeffs=init.dist.copy(),
+        image_size=data.image_size,
+        rvecs=rv,
+        tvecs=tv + np.zeros_like(tv),
+        model=cam.name,
+        method=method,
+        parameter_names=[names[i] for i in keep],
+        covariance=np.diag(std[keep] ** 2),
+        per_view_rms_px=np.asarray(init.per_view_rms_px, float),
+        rms_px=float(init.rms_px),
+        view_names=list(data.names),
+        view_groups=data.view_group.tolist(),
+        info={"note": "OpenCV calibrateCamera on ellipse centres; residuals are centre reprojection errors", "plate": data.plate.to_dict()},
+    )
+
+
+def calibrate_from_edges(
+    views: list[View],
+    plate: "Plate | dict | str",
+    model: "str | CameraModel" = "k1k2",
+    method: str = "conics",
+    thickness_mm: float | None = None,
+    max_nfev: int = 200,
+) -> Calibration:
+    """Calibrate from the edge points of identified holes.
+
+    Parameters
+    ----------
+    views : list of :class:`calib.View`, edge points in distorted pixels.
+    plate : the plate (:class:`calib.Plate`, dict, JSON path or ``key=value`` spec).
+    model : camera model name (``calib.model``), e.g. ``"k1k2"``, ``"full"``, ``"k1+skew"``.
+    method : ``"conics"`` (default, the bundle over conics), ``"centres"``
+        (iteratively corrected ellipse centres) or ``"opencv"`` (the baseline).
+    thickness_mm : plate thickness for the two-rim model; default the plate's.
+    max_nfev : the bundle's evaluation budget.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    CalibError
+        TooFewViewsError, DegenerateViewsError (e.g. all views face-on),
+        ImageSizeMismatchError, UnidentifiedHolesError, InvalidCalibInputError,
+        CalibDidNotConvergeError, each with the reason.
+
+    References
+    ----------
+    Tsai 1987 (IEEE J. Robot. Autom. 3(4)); Zhang 2000 (IEEE PAMI 22(11));
+    Heikkila 2000 (IEEE PAMI 22(10)); Datta, Kim & Kanade 2009 (ICCV
+    workshops); OpenCV issue #7030 (ellipse centres vs projected circle centres).
+    """
+    plate = Plate.from_spec(plate)
+    cam = CameraModel.parse(model)
+    if method not in METHODS:
+        raise InvalidCalibInputError(f"unknown method {method!r}; known: {METHODS}")
+    T = plate.thickness_mm if thickness_mm is None else float(thickness_mm)
+    if not np.isfinite(T) or T < 0:
+        raise InvalidCalibInputError(f"thickness_mm must be >= 0, got {T}")
+    data = flatten_views(views, plate)
+    init = initial_calibration(data, cam)
+    if method == "opencv":
+        if init.method != "opencv":
+            raise InvalidCalibInputError("method 'opencv' needs views in two or more pose groups (OpenCV cannot use a single stage-moved pose)")
+        return _from_initial(data, cam, init, "opencv")
+    if method == "centres":
+        return _from_initial(data, cam, refine_centres(data, cam, T), "centres")
+    return _bundle(data, cam, init, T, max_nfev)
+
+
+def _bundle(data: ViewData, cam: CameraModel, init: InitialCalibration, T: float, max_nfev: int) -> Calibration:
+    problem = BundleProblem(data, cam, T)
+    result = refine(problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs), max_nfev=max_nfev)
+    names = list(cam.camera_names) + _pose_names(data.n_groups)
+    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names)
+    K, dist, rv, tv = problem.unpack(result.x)
+    vr, vt = _view_poses(data, rv, tv)
+    d_px = problem.signed_distances_px(result.x)
+    return Calibration(
+        K=K,
+        dist_coeffs=dist,
+        image_size=data.image_size,
+        rvecs=vr,
+        tvecs=vt,
+        model=cam.name,
+        method="conics",
+        parameter_names=names,
+        covariance=cov,
+        per_view_rms_px=_per_view_rms(data, d_px),
+        rms_px=float(np.sqrt(np.mean(d_px**2))),
+        view_names=list(data.names),
+        view_groups=data.view_group.tolist(),
+        residual_sigma_px=float(np.sqrt(s2)),
+        info={
+            "thickness_mm": T,
+            "n_points": int(len(d_px)),
+            "nfev": result.nfev,
+            "solver": result.message,
+            "initial": _initial_info(init),
+            "plate": data.plate.to_dict(),
+        },
+    )
+
+
+def calibrate(views, plate, model: "str | CameraModel" = "k1k2", **kw) -> Calibration:
+    """Calibrate from views of the plate: :class:`calib.View` edge views go to
+    :func:`calibrate_from_edges`, images (2-D arrays) to
+    :func:`calib.calibrate_images`. Keyword arguments pass through."""
+    views = list(views)
+    if views and all(isinstance(v, View) for v in views):
+        return calibrate_from_edges(views, plate, model=model, **kw)
+    if views and all(isinstance(v, np.ndarray) for v in views):
+        from .images import calibrate_images
+
+        return calibrate_images(views, plate, model=model, **kw)
+    raise InvalidCalibInputError("views must all be calib.View (edge points) or all be images (numpy arrays)")

@@ -1,0 +1,266 @@
+"""``circlepose budget``: a GUM-style error budget of the circle pose.
+
+One-factor sweeps (each input moved alone from the nominal set-up) and a
+combined run (all inputs drawn at their standard uncertainties at once) of
+seeded trials on the analytic path (:mod:`experiments.budget_trial`). For
+each output quantity Y (normal error, centre error, depth error) and each
+input X_i the table gives the standard uncertainty u(x_i), the sensitivity
+coefficient c_i (least-squares slope of the sweep: of Y itself for a
+systematic input, of the RMS of Y over the seeds for edge noise), the
+contribution u_i(y) = |c_i| u(x_i) and its share u_i^2 / sum_j u_j^2 of the
+combined variance (GUM, JCGM 100:2008, 5.1.2, uncorrelated inputs). Tilt and
+feature size are operating conditions, not error sources: their sweeps (at
+the nominal edge noise) show how the RMS error depends on them, and their
+slopes are listed without a contribution. Plate thickness and defocus need
+the renderer and are listed as such until the render-based trial exists.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._errors import ConfigError
+from .budget_trial import OUTPUTS, run_trial
+from .store import Trial, TrialStore
+
+#: Input quantities: (config name, role, unit, description).
+FACTORS = (
+    ("edge_noise_px", "random", "px", "edge noise (Gaussian, per axis)"),
+    ("distortion_k1", "systematic", "1", "uncompensated radial distortion k1"),
+    ("calib_fx_rel", "systematic", "1", "calibration error: relative error of fx"),
+    ("calib_cx_px", "systematic", "px", "calibration error: error of cx"),
+    ("thickness_mm", "requires render", "mm", "plate thickness (hole walls)"),
+    ("defocus_px", "requires render", "px", "defocus blur"),
+    ("tilt_deg", "condition", "deg", "tilt of the plate"),
+    ("feature_size_px", "condition", "px", "feature size (hole diameter in the image)"),
+)
+RANDOM_SWEEPS = {"edge_noise_px", "tilt_deg", "feature_size_px"}
+UNITS = {"normal_error_deg": "deg", "center_error_mm": "mm", "depth_error_mm": "mm"}
+
+
+def nominal_setup(cfg: dict) -> dict[str, Any]:
+    """The flat set-up of the nominal operating point (all errors zero)."""
+    cam, plate = cfg["camera"], cfg["plate"]
+    return {"fx_px": cam["fx_px"], "fy_px": cam["fy_px"], "cx_px": cam["cx_px"], "cy_px": cam["cy_px"],
+            "hole_radius_mm": plate["hole_radius_mm"], "distance_mm": plate["distance_mm"],
+            "offset_mm": list(plate["offset_mm"]), "tilt_deg": plate["tilt_deg"],
+            "thickness_mm": 0.0, "edge_noise_px": 0.0, "distortion_k1": 0.0, "calib_fx_rel": 0.0,
+            "calib_cx_px": 0.0, "defocus_px": 0.0}
+
+
+def setup_at(cfg: dict, factor: str, value: float) -> dict[str, Any]:
+    """The nominal set-up with one factor set to ``value``; the condition sweeps
+    run at the nominal edge noise. ``feature_size_px`` moves the hole along its
+    line of sight to the distance where its diameter is ``value`` px."""
+    s = nominal_setup(cfg)
+    if factor in ("tilt_deg", "feature_size_px"):
+        s["edge_noise_px"] = cfg["uncertainty"]["edge_noise_px"]
+    if factor == "feature_size_px":
+        d = 2.0 * s["hole_radius_mm"] * s["fx_px"] / value
+        scale = d / s["distance_mm"]
+        s["distance_mm"], s["offset_mm"] = d, [o * scale for o in s["offset_mm"]]
+    else:
+        s[factor] = float(value)
+    return s
+
+
+def _seed(base: int, *labels: Any) -> int:
+    digest = hashlib.sha256(repr((base,) + labels).encode()).digest()
+    return int.from_bytes(digest[:4], "little")
+
+
+@dataclass(frozen=True)
+class BudgetPlan:
+    """The trials of a budget: ``sweeps[factor] = [(value, [trials])]`` and ``combined``."""
+
+    sweeps: dict[str, list[tuple[float, list[Trial]]]]
+    combined: list[Trial]
+
+    @property
+    def trials(self) -> list[Trial]:
+        """All trials in a fixed order."""
+        out = [t for points in self.sweeps.values() for _, ts in points for t in ts]
+        return out + list(self.combined)
+
+
+def plan_budget(cfg: dict) -> BudgetPlan:
+    """All trials of the budget, their seeds derived from ``run.seed``; the
+    combined run's inputs are drawn here (so each trial's file records them)."""
+    base, n = cfg["run"]["seed"], cfg["run"]["trials_per_point"]
+    common = {"edge_points": cfg["measurement"]["edge_points"], "fit_method": cfg["measurement"]["fit_method"]}
+    sweeps: dict[str, list[tuple[float, list[Trial]]]] = {}
+    for factor, role, _, _ in FACTORS:
+        if role == "requires render":
+            continue
+        reps = n if factor in RANDOM_SWEEPS else 1
+        sweeps[factor] = [
+            (float(v), [Trial({"kind": "sweep", "factor": factor, "value": float(v),
+                               "setup": setup_at(cfg, factor, v), **common}, _seed(base, factor, i, k))
+                        for k in range(reps)])
+            for i, v in enumerate(cfg["sweeps"][factor])]
+    u = cfg["uncertainty"]
+    combined = []
+    for k in range(cfg["run"]["combined_trials"]):
+        rng = np.random.default_rng(_seed(base, "combined-inputs", k))
+        s = nominal_setup(cfg)
+        s["edge_noise_px"] = u["edge_noise_px"]
+        for name in ("distortion_k1", "calib_fx_rel", "calib_cx_px"):
+            s[name] = float(rng.normal(0.0, u[name]))
+        combined.append(Trial({"kind": "combined", "factor": "all", "value": float(k), "setup": s, **common},
+                              _seed(base, "combined", k)))
+    return BudgetPlan(sweeps, combined)
+
+
+def check_visibility(cfg: dict, plan: BudgetPlan) -> None:
+    """Raise :class:`ConfigError` unless every distinct set-up of the plan puts
+    the whole rim in front of the camera and inside the image."""
+    from .budget_trial import rim_pixels, true_circle
+
+    W, H = cfg["camera"]["width_px"], cfg["camera"]["height_px"]
+    seen: set[str] = set()
+    for trial in [plan.sweeps[f][0][1][0] for f in plan.sweeps] + plan.trials:
+        s = trial.params["setup"]
+        tag = repr(sorted((k, v) for k, v in s.items() if k != "edge_noise_px"))
+        if tag in seen:
+            continue
+        seen.add(tag)
+        key = _culprit(trial, s, cfg)
+        points = true_circle(s).points(64)
+        if np.any(points[:, 2] <= 0):
+            raise ConfigError(key, f"the hole is (partly) behind the camera (z = {points[:, 2].min():.4g} mm)")
+        uv = rim_pixels(s, 64)
+        lo, hi = uv.min(axis=0), uv.max(axis=0)
+        if lo[0] < -0.5 or lo[1] < -0.5 or hi[0] > W - 0.5 or hi[1] > H - 0.5:
+            raise ConfigError(key, f"the camera cannot see the plate's hole: its image spans u in [{lo[0]:.1f}, "
+                                   f"{hi[0]:.1f}], v in [{lo[1]:.1f}, {hi[1]:.1f}] px, outside the {W} x {H} image "
+                                   f"(camera.*, plate.distance_mm, plate.offset_mm, plate.tilt_deg)")
+
+
+def _culprit(trial: Trial, s: dict, cfg: dict) -> str:
+    p = trial.params
+    if p["kind"] == "sweep" and p["factor"] in ("tilt_deg", "feature_size_px", "distortion_k1", "calib_fx_rel",
+                                                 "calib_cx_px") and p["value"] != 0.0 \
+            and p["value"] != cfg["plate"].get(p["factor"]):
+        return f"sweeps.{p['factor']}"
+    return "plate.offset_mm" if any(cfg["plate"]["offset_mm"]) else "plate.distance_mm"
+
+
+# --- analysis ---------------------------------------------------------------------------
+
+def slope(x: np.ndarray, y: np.ndarray) -> float:
+    """Least-squares slope of ``y = a + c x`` (0 for a single point)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 2 or np.ptp(x) == 0:
+        return 0.0
+    A = np.column_stack([np.ones_like(x), x])
+    return float(np.linalg.lstsq(A, y, rcond=None)[0][1])
+
+
+def rms(values) -> float:
+    """Root mean square."""
+    v = np.asarray(values, float)
+    return float(np.sqrt(np.mean(v**2)))
+
+
+def sweep_curves(plan: BudgetPlan, results: dict[str, dict]) -> dict[str, dict[str, list[float]]]:
+    """Per factor: ``x`` and, per output, the value at each point (the mean of
+    Y for a systematic input, the RMS of Y over the seeds for a random one)."""
+    curves = {}
+    for factor, points in plan.sweeps.items():
+        xs, ys = [], {o: [] for o in OUTPUTS}
+        for value, trials in points:
+            xs.append(value)
+            for o in OUTPUTS:
+                vals = [results[t.key][o] for t in trials]
+                ys[o].append(rms(vals) if factor in RANDOM_SWEEPS else float(np.mean(vals)))
+        curves[factor] = {"x": xs, **ys}
+    return curves
+
+
+def budget_rows(cfg: dict, plan: BudgetPlan, results: dict[str, dict]) -> list[dict[str, Any]]:
+    """The budget table: one row per (output, input), then the combined rows."""
+    curves = sweep_curves(plan, results)
+    u = cfg["uncertainty"]
+    rows = []
+    for out in OUTPUTS:
+        contrib = {}
+        for factor, role, unit, desc in FACTORS:
+            row = {"output": out, "input": factor, "description": desc, "role": role, "unit": unit,
+                   "u_x": u.get(factor), "c": None, "c_unit": f"{UNITS[out]}/{unit}", "u_i": None, "share": None}
+            if role == "requires render":
+                row["note"] = "requires render: skipped until the render-based trial exists"
+            else:
+                row["c"] = slope(curves[factor]["x"], curves[factor][out])
+                row["note"] = "operating condition: slope of the RMS error, no contribution" \
+                    if role == "condition" else ""
+                if role in ("random", "systematic"):
+                    row["u_i"] = abs(row["c"]) * u[factor]
+                    contrib[factor] = row["u_i"]
+            rows.append(row)
+        total = sum(v**2 for v in contrib.values())
+        for row in rows[-len(FACTORS):]:
+            if row["input"] in contrib:
+                row["share"] = contrib[row["input"]] ** 2 / total if total > 0 else 0.0
+        mc = [results[t.key][out] for t in plan.combined]
+        rows.append({"output": out, "input": "combined (GUM, root sum of squares)", "description": "", "role": "",
+                     "unit": UNITS[out], "u_x": None, "c": None, "c_unit": "", "u_i": float(np.sqrt(total)),
+                     "share": 1.0 if total > 0 else 0.0, "note": ""})
+        rows.append({"output": out, "input": f"combined run (Monte Carlo RMS, {len(mc)} trials)", "description": "",
+                     "role": "", "unit": UNITS[out], "u_x": None, "c": None, "c_unit": "", "u_i": rms(mc),
+                     "share": None, "note": "all error sources drawn at their u(x_i) at once"})
+    return rows
+
+
+# --- running ------------------------------------------------------------------------------
+
+def prepare_budget(config: Path | str | None = None, quick: bool = False) -> tuple[dict, BudgetPlan]:
+    """Load and check the configuration and plan the trials; raises
+    :class:`ConfigError` before any work when the set-up is bad."""
+    from .config import load_config
+
+    cfg = load_config(config, quick=quick)
+    plan = plan_budget(cfg)
+    check_visibility(cfg, plan)
+    return cfg, plan
+
+
+def run_budget(config: Path | str | None = None, out: Path | str = "out/budget", quick: bool = False,
+               scheduler: Any = "local", progress: bool = True, on_stored=None) -> list[dict[str, Any]]:
+    """Plan, run (resuming from ``out``'s store), and write the budget.
+
+    Writes into ``out``: ``budget.md``, ``budget.csv``, ``budget.json``,
+    ``sweeps.csv``, one ``sweep_<factor>.png`` per sweep, ``config.toml``,
+    ``versions.json`` and the trial store ``trials/``. Returns the table rows.
+    """
+    from .budget_report import write_budget
+    from .runner import run_trials
+
+    cfg, plan = prepare_budget(config, quick)
+    out = Path(out)
+    store = TrialStore(out)
+    write_run_metadata(out, cfg)
+    trials = plan.trials
+    values = run_trials(run_trial, trials, store, scheduler=scheduler, progress=progress, desc="budget trials",
+                        on_stored=on_stored)
+    results = {t.key: v for t, v in zip(trials, values)}
+    rows = budget_rows(cfg, plan, results)
+    write_budget(out, cfg, rows, sweep_curves(plan, results))
+    return rows
+
+
+def write_run_metadata(out: Path, cfg: dict) -> None:
+    """``config.toml`` (the resolved configuration) and ``versions.json``."""
+    import tomli_w
+
+    from .report import write_json
+    from .store import atomic_write_text
+    from .versions import software_versions
+
+    atomic_write_text(out / "config.toml", tomli_w.dumps(copy.deepcopy(cfg)))
+    write_json(out / "versions.json", software_versions())

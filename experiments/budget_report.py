@@ -1,0 +1,70 @@
+"""The budget's files: Markdown and CSV tables, JSON, and one PNG per sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from .budget_trial import OUTPUTS
+from .report import markdown_table, new_figure, save_figure, write_csv, write_json, write_markdown
+
+COLUMNS = ("output", "input", "role", "u_x", "unit", "c", "c_unit", "u_i", "share", "note")
+HEADER = ("output Y", "input X_i", "role", "u(x_i)", "unit", "c_i", "unit of c_i", "u_i(y) = |c_i| u(x_i)",
+          "share of u_c^2", "note")
+
+
+def _md_value(v: Any) -> Any:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return v
+
+
+def budget_markdown(cfg: dict, rows: list[dict]) -> str:
+    """One table per output quantity."""
+    parts = ["# Error budget (GUM)", "",
+             "Sensitivity coefficients are least-squares slopes of one-factor sweeps on the analytic path "
+             "(exact rim -> perturbation -> estimate.fit_ellipse -> estimate.circle_pose); contributions "
+             "u_i = |c_i| u(x_i); shares of the combined variance assume uncorrelated inputs.",
+             f"Quick run: {cfg['run']['quick']}; trials per random sweep point: {cfg['run']['trials_per_point']}; "
+             f"combined run: {cfg['run']['combined_trials']} trials; seed {cfg['run']['seed']}.", ""]
+    for out in OUTPUTS:
+        sub = [r for r in rows if r["output"] == out]
+        table = [[_md_value(r.get(c)) if c != "share" or r.get(c) is None else f"{100 * r[c]:.1f} %"
+                  for c in COLUMNS[1:]] for r in sub]
+        parts += [f"## {out}", "", markdown_table(HEADER[1:], table)]
+    parts += ["Sweeps: [sweeps.csv](sweeps.csv); plots: " + ", ".join(
+        f"[{f}]({f})" for f in sweep_figure_names(cfg)), ""]
+    return "\n".join(parts)
+
+
+def sweep_figure_names(cfg: dict) -> list[str]:
+    """The PNG file names, one per sweep that ran."""
+    from .budget import FACTORS
+
+    return [f"sweep_{f}.png" for f, role, _, _ in FACTORS if role != "requires render"]
+
+
+def plot_sweep(path: Path, factor: str, curve: dict[str, list[float]]) -> Path:
+    """Three panels (one per output) of a one-factor sweep."""
+    from .budget import RANDOM_SWEEPS, UNITS
+
+    fig, axes = new_figure(1, 3, figsize=(11, 3.2))
+    for ax, out in zip(axes, OUTPUTS):
+        ax.plot(curve["x"], curve[out], "o-")
+        ax.set_xlabel(factor)
+        ax.set_ylabel(("RMS " if factor in RANDOM_SWEEPS else "") + f"{out} ({UNITS[out]})")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"one-factor sweep: {factor}")
+    return save_figure(fig, path)
+
+
+def write_budget(out: Path, cfg: dict, rows: list[dict], curves: dict[str, dict]) -> None:
+    """Write ``budget.md``, ``budget.csv``, ``budget.json``, ``sweeps.csv`` and the PNGs."""
+    write_markdown(out / "budget.md", budget_markdown(cfg, rows))
+    write_csv(out / "budget.csv", COLUMNS, [[r.get(c) for c in COLUMNS] for r in rows])
+    write_json(out / "budget.json", {"rows": rows, "sweeps": curves})
+    sweep_rows = [[f, x] + [curve[o][i] for o in OUTPUTS] for f, curve in curves.items()
+                  for i, x in enumerate(curve["x"])]
+    write_csv(out / "sweeps.csv", ["factor", "value", *OUTPUTS], sweep_rows)
+    for factor, curve in curves.items():
+        plot_sweep(out / f"sweep_{factor}.png", factor, curve)

@@ -1,0 +1,26 @@
+"""``circlepose calibrate``: a thin wrapper over :mod:`calib`'s entry point."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from ._errors import MissingComponentError
+
+#: Names tried, in order, for calib's command-line entry point.
+ENTRY_POINTS = ("calibrate_files", "run_cli", "calibrate_cli")
+
+
+def run_calibrate(images: Sequence[Path], plate: Path, out: Path) -> Path:
+    """Calibrate from ``images`` of ``plate`` and write ``out``; raises
+    :class:`MissingComponentError` while :mod:`calib` has no entry point."""
+    import calib
+
+    for name in ENTRY_POINTS:
+        fn = getattr(calib, name, None)
+        if fn is not None:
+            result = fn([Path(p) for p in images], Path(plate), Path(out))
+            return Path(result) if result is not None else Path(out)
+    raise MissingComponentError(
+        "calib has no command-line entry point yet (looked for calib."
+        + ", calib.".join(ENTRY_POINTS) + "); calibrate through the Python API (calib.calibrate(views, plate))")

@@ -1,0 +1,88 @@
+"""``circlepose paper``: regenerate the paper's results as a list of jobs.
+
+Each job writes its own tables and figures under the output folder and
+returns a :class:`JobResult`; :func:`run_paper` then writes
+``report.md`` linking every file, with each job's set-up and the software
+versions, and ``config.json`` / ``versions.json`` beside them. Section V-B
+(rendered plate, calibration, Tables I and II) is to be appended to
+:data:`JOBS` as further jobs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from .report import markdown_table, versions_markdown, write_json, write_markdown
+from .versions import software_versions
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """What a job produced: a title, a short Markdown summary, its set-up
+    (a dict written into the report), and the files (relative to the output
+    folder) it wrote, with a caption each."""
+
+    title: str
+    summary: str
+    setup: dict
+    files: list[tuple[str, str]] = field(default_factory=list)
+    ok: bool = True
+
+
+Job = Callable[[Path], JobResult]
+
+
+def section_va_job(out: Path) -> JobResult:
+    """Section V-A: the three simulated experiments beside the printed values."""
+    from . import section_va as va
+    from .section_va_report import write_section_va
+
+    rows = va.section_va()
+    files = write_section_va(rows, out)
+    counts = {s: sum(r.status == s for r in rows) for s in ("match", "typo", "MISMATCH")}
+    summary = (f"{len(rows)} printed values recomputed: {counts['match']} match, {counts['typo']} are the paper's "
+               f"typos (computed value = the consistent one), {counts['MISMATCH']} mismatch.")
+    setup = {"V-A-1": "T_w of the paper, circle x^2 + y^2 = 16 at z_w = 0, e = 1",
+             "V-A-2": "V-A-1's camera moved by +20 along its z axis, radius unknown",
+             "V-A-3": "sphere (20, 25, 30), r = 5, e = 3"}
+    return JobResult("Section V-A: simulated experiments", summary, setup,
+                     [(f.name, caption) for f, caption in files], ok=counts["MISMATCH"] == 0)
+
+
+#: The jobs of ``circlepose paper``, in order.
+JOBS: list[tuple[str, Job]] = [("section_va", section_va_job)]
+
+
+def run_paper(out: Path | str = "out/paper", jobs: list[str] | None = None) -> list[JobResult]:
+    """Run the paper's jobs (all, or those named) and write ``report.md``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    chosen = [(n, j) for n, j in JOBS if jobs is None or n in jobs]
+    results = [(name, job(out)) for name, job in chosen]
+    versions = software_versions()
+    write_json(out / "versions.json", versions)
+    write_json(out / "config.json", {"jobs": [n for n, _ in chosen], "setup": {n: r.setup for n, r in results}})
+    write_markdown(out / "report.md", report_markdown(results, versions))
+    return [r for _, r in results]
+
+
+def report_markdown(results: list[tuple[str, JobResult]], versions: dict) -> str:
+    """The paper report: one section per job with its summary, set-up and
+    links to its files, then the software versions."""
+    parts = ["# circlepose: the paper's results regenerated", "",
+             "Safaee-Rad, Tchoukanov, Smith, Benhabib, \"Three-dimensional location estimation of circular "
+             "features for machine vision\", IEEE T-RA 8(5), 1992.", ""]
+    for name, r in results:
+        parts += [f"## {r.title}", "", r.summary, "", "Set-up:", ""]
+        parts += [f"- {k}: {v}" for k, v in r.setup.items()]
+        parts += ["", "Files:", ""]
+        parts += [f"- [{f}]({f}): {caption}" for f, caption in r.files]
+        parts.append("")
+    parts += ["## Software", "", versions_markdown(versions),
+              "Configuration: [config.json](config.json); versions: [versions.json](versions.json).", ""]
+    return "\n".join(parts)
+
+
+__all__ = ["JOBS", "JobResult", "run_paper", "section_va_job", "report_markdown", "markdown_table"]

@@ -1,0 +1,66 @@
+"""The vectorised ellipse geometry behind every method, against exact values."""
+
+import numpy as np
+import pytest
+
+from estimate import Conic
+from uncertainty import _ellipse as E
+
+
+@pytest.fixture
+def ellipse():
+    return Conic.from_ellipse(310.3, 220.1, 80.0, 50.0, 0.7)
+
+
+def test_conic_to_shape_axes_match_estimate(ellipse):
+    e, valid = E.conic_to_shape(ellipse.matrix)
+    a, b, c, s = E.shape_axes(e)
+    assert valid
+    assert (e[0], e[1], a, b) == pytest.approx((310.3, 220.1, 80.0, 50.0), abs=1e-9)
+    assert np.arctan2(s, c) % np.pi == pytest.approx(0.7, abs=1e-12)
+    Q = E.shape_to_conic(e)
+    assert np.allclose(Conic(Q).matrix, ellipse.matrix, atol=1e-12)
+
+
+def test_distances_against_brute_force(ellipse):
+    rng = np.random.default_rng(0)
+    base = ellipse.boundary_points(40)
+    offs = rng.uniform(-2.0, 2.0, (40, 1)) * rng.normal(size=(40, 2)) / np.sqrt(2)
+    pts = base + offs
+    e, _ = E.conic_to_shape(ellipse.matrix)
+    d = E.distances(pts, e)
+    dense = ellipse.boundary_points(400_000)  # spacing delta < 0.0011 px
+    brute = np.array([np.min(np.hypot(*(dense - p).T)) for p in pts])
+    # the nearest sample lies at most delta / 2 along the curve from the foot: brute^2 - d^2 <= (delta / 2)^2
+    gap = brute**2 - d**2
+    assert np.all(gap > -1e-10) and np.all(gap < 0.00055**2)
+    assert np.all(np.sign(d) == np.sign(ellipse(pts)))  # positive outside
+
+
+def test_foot_point_iterations_are_converged(ellipse, monkeypatch):
+    pts = ellipse.boundary_points(50) + np.random.default_rng(1).normal(0, 1.0, (50, 2))
+    e, _ = E.conic_to_shape(ellipse.matrix)
+    d3 = E.distances(pts, e)
+    monkeypatch.setattr(E, "FOOT_ITERATIONS", 12)
+    assert np.max(np.abs(d3 - E.distances(pts, e))) < 1e-10
+
+
+def test_distance_jacobian_matches_central_differences(ellipse):
+    pts = ellipse.boundary_points(50) + np.random.default_rng(2).normal(0, 0.3, (50, 2))
+    e, _ = E.conic_to_shape(ellipse.matrix)
+    _, J = E.distance_jacobian(pts, e)
+    h = 1e-5 * np.array([1, 1, e[2], e[2], e[2]])
+    Jn = np.stack([(E.distances(pts, e + h[i] * np.eye(5)[i]) - E.distances(pts, e - h[i] * np.eye(5)[i])) / (2 * h[i])
+                   for i in range(5)], -1)
+    assert np.max(np.abs(J - Jn) / np.abs(J).max(axis=0)) < 1e-7
+
+
+def test_geometric_fit_recovers_exact_ellipse_and_batches(ellipse):
+    pts = ellipse.boundary_points(30)
+    e_true, _ = E.conic_to_shape(ellipse.matrix)
+    e = E.geometric_fit(pts)
+    assert np.allclose(e, e_true, rtol=1e-9, atol=1e-9)
+    noisy = pts[None] + np.random.default_rng(3).normal(0, 0.2, (4, 30, 2))
+    batch = E.geometric_fit(noisy, e)
+    single = np.stack([E.geometric_fit(p) for p in noisy])
+    assert np.allclose(batch, single, rtol=1e-7, atol=1e-8)
