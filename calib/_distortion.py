@@ -57,8 +57,14 @@ def undistort_normalized(xy_d: np.ndarray, dist, iterations: int = 30, tol: floa
         err = distort_normalized(xy, d) - xy_d
         if np.max(np.abs(err), initial=0.0) < tol:
             break
-        xy = xy - np.linalg.solve(distortion_jacobian(xy, d), err[..., None])[..., 0]
+        xy = xy - solve2x2(distortion_jacobian(xy, d), err)
     return xy
+
+
+def solve2x2(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solutions (N, 2) of the 2x2 systems ``J x = b`` (Cramer's rule, vectorised)."""
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    return np.column_stack([J[:, 1, 1] * b[:, 0] - J[:, 0, 1] * b[:, 1], J[:, 0, 0] * b[:, 1] - J[:, 1, 0] * b[:, 0]]) / det[:, None]
 
 
 def pixels_to_normalized(uv: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -23,8 +23,12 @@ first-order (Sampson) distance to the rim's conic, ``(p_u^T Q p_u) / |grad|``
 lives, by ``1 / |J^-T n|`` with J the pixel Jacobian of the distortion map and n
 the unit normal, and divided by the point's sigma. The unknowns are the free
 camera parameters (``model.py``) and 6 per pose group; the Jacobian is
-finite-difference with its block-sparse structure (``jac_sparsity``), the
-solver scipy's trust-region reflective least squares with ``x_scale="jac"``.
+finite-difference with its block-sparse structure (:meth:`BundleProblem.sparsity`)
+used to perturb all pose groups at once (n_camera + 6 evaluations per
+Jacobian), the solver MINPACK's Levenberg-Marquardt (scipy ``method="lm"``) with
+``x_scale="jac"`` (the problem has at most ~100 unknowns; scipy's
+``jac_sparsity`` path forces TRF with the iterative LSMR solver, which was
+10x slower here, and TRF's exact solver 3x slower than LM).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ import scipy.sparse
 
 import estimate
 
-from ._distortion import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+from ._distortion import distortion_jacobian, solve2x2, normalized_to_pixels, pixels_to_normalized, undistort_normalized
 from ._errors import CalibDidNotConvergeError
 from ._rotation import rodrigues
 from .model import CameraModel
@@ -107,6 +111,28 @@ class BundleProblem:
         except estimate.DegenerateConicError:
             return np.full(len(self.data.points), _PENALTY)
 
+    def jacobian(self, x: np.ndarray, f0: np.ndarray | None = None) -> np.ndarray:
+        """Dense forward-difference Jacobian (M, n), evaluated with the column
+        groups of :meth:`sparsity` (Curtis, Powell & Reid 1974): one evaluation
+        per camera parameter plus six for all pose groups together."""
+        d = self.data
+        f0 = self.residuals(x) if f0 is None else f0
+        h = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))
+        J = np.zeros((len(f0), self.n_params))
+        for j in range(self.n_camera):
+            xj = x.copy()
+            xj[j] += h[j]
+            J[:, j] = (self.residuals(xj) - f0) / (xj[j] - x[j])
+        g = d.view_group[d.point_view]
+        rows = np.arange(len(f0))
+        for k in range(6):
+            cols = self.n_camera + 6 * np.arange(d.n_groups) + k
+            xk = x.copy()
+            xk[cols] += h[cols]
+            step = (xk - x)[cols]
+            J[rows, self.n_camera + 6 * g + k] = (self.residuals(xk) - f0) / step[g]
+        return J
+
     def sparsity(self) -> scipy.sparse.csr_matrix:
         """Jacobian structure: every point depends on the camera and its group's pose."""
         d = self.data
@@ -120,10 +146,12 @@ class BundleProblem:
 def _sampson(h: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sampson distance (M,) and unit gradient direction (M, 2) of points h
     (M, 3, homogeneous px) to conics Q (M, 3, 3)."""
-    Qh = np.einsum("mij,mj->mi", Q, h)
-    grad = 2 * Qh[:, :2]
-    norm = np.linalg.norm(grad, axis=1)
-    return np.einsum("mi,mi->m", h, Qh) / norm, grad / norm[:, None]
+    u, v = h[:, 0], h[:, 1]
+    gu = Q[:, 0, 0] * u + Q[:, 0, 1] * v + Q[:, 0, 2]
+    gv = Q[:, 0, 1] * u + Q[:, 1, 1] * v + Q[:, 1, 2]
+    val = gu * u + gv * v + Q[:, 0, 2] * u + Q[:, 1, 2] * v + Q[:, 2, 2]
+    norm = 2 * np.hypot(gu, gv)
+    return val / norm, 2 * np.column_stack([gu, gv]) / norm[:, None]
 
 
 def _distortion_metric(xy_u: np.ndarray, normal: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
@@ -134,7 +162,7 @@ def _distortion_metric(xy_u: np.ndarray, normal: np.ndarray, K: np.ndarray, dist
         return np.ones(len(xy_u))
     A = K[:2, :2]
     Jpix = A @ distortion_jacobian(xy_u, dist) @ np.linalg.inv(A)
-    w = np.linalg.solve(np.swapaxes(Jpix, 1, 2), normal[..., None])[..., 0]
+    w = solve2x2(np.swapaxes(Jpix, 1, 2), normal)
     return np.linalg.norm(w, axis=1)
 
 
@@ -144,13 +172,13 @@ class BundleResult:
 
     x: np.ndarray
     residuals: np.ndarray
-    jacobian: scipy.sparse.spmatrix
+    jacobian: np.ndarray
     nfev: int
     status: int
     message: str
 
 
-def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 200) -> BundleResult:
+def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 100) -> BundleResult:
     """Minimise the sum of squared weighted residuals from ``x0``.
 
     Raises :class:`CalibDidNotConvergeError` when the solver gives up.
@@ -158,16 +186,16 @@ def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 200) -> Bundl
     res = scipy.optimize.least_squares(
         problem.residuals,
         x0,
-        jac_sparsity=problem.sparsity(),
+        jac=problem.jacobian,
         x_scale="jac",
-        method="trf",
-        ftol=1e-12,
-        xtol=1e-12,
-        gtol=1e-12,
+        method="lm",
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
         max_nfev=max_nfev,
     )
-    if res.status <= 0 and res.status != 0:
+    if res.status <= 0:
         raise CalibDidNotConvergeError(f"bundle adjustment failed: {res.message}")
     if np.any(np.abs(res.fun) >= _PENALTY):
         raise CalibDidNotConvergeError("bundle adjustment ended on a degenerate camera (a rim is not imaged as an ellipse)")
-    return BundleResult(res.x, res.fun, scipy.sparse.csr_matrix(res.jac), int(res.nfev), int(res.status), str(res.message))
+    return BundleResult(res.x, res.fun, np.asarray(res.jac), int(res.nfev), int(res.status), str(res.message))

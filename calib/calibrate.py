@@ -89,7 +89,7 @@ def calibrate_from_edges(
     model: "str | CameraModel" = "k1k2",
     method: str = "conics",
     thickness_mm: float | None = None,
-    max_nfev: int = 200,
+    max_nfev: int = 100,
 ) -> Calibration:
     """Calibrate from the edge points of identified holes.
 

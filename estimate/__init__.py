@@ -30,11 +30,14 @@ from .two_views import TwoViewSolution, circle_pose_two_views, solve_two_views
 # --- ellipse fitting (fit_*.py) -------------------------------------------
 
 # --- measuring chain (edges, detection, distortion, two-rim, measure) -----
+from .aperture import BACK_RIM, DROPPED, FRONT_RIM, ApertureBoundary, rim_circles, visible_aperture
+from .distortion import distort_normalized, distort_pixels, radial_monotonic_limit, undistort_normalized, undistort_pixels
 from .detect import Blob, Detections, Rejection, detect_holes
 from .edges import EdgePoints, subpixel_edges
 from .edges_gradient import estimate_blur_px, gradient_edges
 from .edges_moment import moment_edges
 from .grid import GridIdentification, identify_grid
+from .two_rim import RimSplit, TwoRimFit, fit_two_rim_pose, split_rims
 from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, measure
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -33,7 +33,7 @@ from ._errors import DegenerateConicError, FitDidNotConvergeError, InsufficientD
 from ._validate import as_finite_array, positive_scalar
 from .conic import Conic, Ellipse
 from .ellipse_distance import ellipse_distance
-from .fit_algebraic import fit_algebraic
+from .fit_algebraic import fit_algebraic, hartley_normalization
 from .fit_geometric import fit_geometric_params, residuals_and_jacobian
 from .fit_hyper import fit_hyper
 from .fit_robust import huber_weights, ransac_inliers, robust_scale
@@ -154,6 +154,30 @@ def _arc_deg(points: np.ndarray, e: Ellipse) -> float:
     return float(np.degrees(2 * np.pi - gaps.max()))
 
 
+def _turning_deg(points: np.ndarray) -> float:
+    """Angle (degrees) the points subtend at the centre of their least-squares
+    circle (Kasa: ``x^2 + y^2 + D x + E y + F = 0`` on normalised points),
+    360 minus the largest gap. A circle (3 parameters) stays determined on
+    arcs far too short for an ellipse (5), so this measures how far the
+    boundary turns from the data alone, whatever ellipse the fit picked."""
+    x, _ = hartley_normalization(points)
+    A = np.column_stack([x, np.ones(len(x))])
+    sol, *_ = np.linalg.lstsq(A, -np.sum(x * x, axis=1), rcond=None)
+    centre = -0.5 * sol[:2]
+    ang = np.sort(np.arctan2(x[:, 1] - centre[1], x[:, 0] - centre[0]))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    return float(np.degrees(2 * np.pi - gaps.max()))
+
+
+def _check_determined(e: Ellipse, cov: np.ndarray) -> None:
+    sd_centre = float(np.sqrt(cov[0, 0] + cov[1, 1]))
+    if np.isfinite(sd_centre) and sd_centre > e.b:
+        raise InsufficientDataError(
+            f"arc too short for this noise: the centre's first-order standard deviation "
+            f"({sd_centre:.3g} px) exceeds the minor semi-axis ({e.b:.3g} px)"
+        )
+
+
 def _initial_conic(points: np.ndarray, weights: np.ndarray | None) -> tuple[Conic, int, bool]:
     """Hyper fit, or the direct fit when hyper is not an ellipse."""
     if weights is None:
@@ -219,8 +243,11 @@ def fit_ellipse(
         Raise :class:`FitDidNotConvergeError` on non-convergence (default);
         otherwise return with ``converged=False``.
     min_arc_deg : float
-        Inliers must cover at least this parametric angle (degrees);
-        shorter arcs raise :class:`InsufficientDataError`. 0 disables.
+        The inliers must subtend at least this angle (degrees) at the centre
+        of their least-squares circle (how far the boundary turns); shorter
+        arcs raise :class:`InsufficientDataError`. 0 disables. Independently,
+        a fit whose first-order centre standard deviation exceeds its minor
+        semi-axis raises it too (too short an arc for the noise).
     inlier_threshold_px : float, optional
         RANSAC inlier distance; default ``3 sigma`` (given or estimated).
     seed : int
@@ -301,13 +328,15 @@ def fit_ellipse(
     _check_size(e, pts[inliers])  # a fit running off to infinity: the arc's fault, not the solver's
     if not converged and strict:
         raise FitDidNotConvergeError(f"{method} fit did not converge in {n_iter} iterations (tol = {tol})")
-    arc = _arc_deg(pts[inliers], e)
-    if arc < min_arc_deg:
+    turning = _turning_deg(pts[inliers])
+    if turning < min_arc_deg:
         raise InsufficientDataError(
-            f"arc too short to define an ellipse: the points cover {arc:.1f} deg of it (< min_arc_deg = {min_arc_deg})"
+            f"arc too short to define an ellipse: the points turn by {turning:.1f} deg (< min_arc_deg = {min_arc_deg})"
         )
     d_in, J = residuals_and_jacobian(pts[inliers], p)
     cov = _covariance(J, w_all[inliers], d_in, sigma)
+    _check_determined(e, cov)
+    arc = _arc_deg(pts[inliers], e)
     try:
         conic = Conic.from_ellipse(*e)
     except InvalidInputError as exc:  # pragma: no cover - guarded by the checks above
@@ -323,15 +352,14 @@ def _geometric(pts, inliers, w_all, p0, robust, sigma, max_iter, tol):
         sol = fit_geometric_params(sub, p0, w_sub, max_iter, tol)
         return sol.params, sol.n_iter, sol.converged
     p, total = p0, 0
-    w_prev = None
-    for _ in range(50):
+    w_prev, inner_converged = None, False
+    while total < max_iter:
         d, _ = ellipse_distance(sub, p)
         scale = sigma if sigma is not None else max(robust_scale(d), 1e-12)
         w_h = huber_weights(d, scale)
-        if w_prev is not None and np.max(np.abs(w_h - w_prev)) < 1e-9:
+        if inner_converged and np.max(np.abs(w_h - w_prev)) < 1e-9:
             return p, total, True
-        sol = fit_geometric_params(sub, p, w_sub * w_h, max_iter, tol)
-        p, total, w_prev = sol.params, total + sol.n_iter, w_h
-        if not sol.converged:
-            return p, total, False
+        # A few LM steps per reweighting: the weights, not LM, set the pace.
+        sol = fit_geometric_params(sub, p, w_sub * w_h, min(5, max_iter - total), tol)
+        p, total, w_prev, inner_converged = sol.params, total + sol.n_iter, w_h, sol.converged
     return p, total, False

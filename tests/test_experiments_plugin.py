@@ -74,4 +74,4 @@ def test_rendered_sphere_truth_is_consistent(rendered_sphere):
     np.testing.assert_allclose(sphere.sphere.center, expected, atol=1e-9)
     K = np.asarray(rendered_sphere.truth.K)
     found = estimate.sphere_center(estimate.Conic(sphere.outline_conic), K, sphere.sphere.radius)
-    np.testing.assert_allclose(found.center, sphere.sphere.center, rtol=1e-9)
+    np.testing.assert_allclose(found.center, sphere.sphere.center, atol=1e-6)

@@ -29,11 +29,11 @@ def test_distances_against_brute_force(ellipse):
     pts = base + offs
     e, _ = E.conic_to_shape(ellipse.matrix)
     d = E.distances(pts, e)
-    dense = ellipse.boundary_points(400_000)  # spacing delta < 0.0011 px
+    dense = ellipse.boundary_points(400_000)  # spacing delta <= 2 pi a / 400000 = 0.00126 px
     brute = np.array([np.min(np.hypot(*(dense - p).T)) for p in pts])
     # the nearest sample lies at most delta / 2 along the curve from the foot: brute^2 - d^2 <= (delta / 2)^2
     gap = brute**2 - d**2
-    assert np.all(gap > -1e-10) and np.all(gap < 0.00055**2)
+    assert np.all(gap > -1e-10) and np.all(gap < 0.00065**2)
     assert np.all(np.sign(d) == np.sign(ellipse(pts)))  # positive outside
 
 
