@@ -14,7 +14,7 @@ for every method). Per method and configuration:
 - ``bias``: |mean Kanatani error| / KCR floor, and |mean centre error| (px);
 - ``fail``: fraction of trials that raised or returned a non-ellipse
   (excluded from the RMS);
-- ``fits/s``: single-threaded throughput.
+- ``fits/s``: single-threaded throughput (wall clock on a shared machine).
 
 A noise-free row gives the largest orthogonal distance (px) of the true
 points to each fitted ellipse. Writes ``bench/results/bench_ellipse.json``.
@@ -43,8 +43,10 @@ from estimate.kcr import conic_vector, kanatani_error, kcr_rms
 
 TRUTH = (412.3, 287.6, 30.0, 20.0, 0.6)
 SIGMAS = (0.02, 0.05, 0.1, 0.5)
-ARCS = {"full": (360.0, 100), "arc120": (120.0, 50)}
-FLOORS = {"full": 1.05, "arc120": 1.2}
+#: About one point per pixel of arc length (a 1-px edge sampling), plus a denser
+#: 120-degree arc (four per pixel) that shows where the first-order regime returns.
+ARCS = {"full": (360.0, 100), "arc120": (120.0, 50), "arc120x4": (120.0, 200)}
+FLOORS = {"full": 1.05, "arc120": 1.2, "arc120x4": 1.2}
 OUT = Path(__file__).parent / "results" / "bench_ellipse.json"
 
 
@@ -141,6 +143,28 @@ def noise_free() -> dict:
     return out
 
 
+def distance_bench(n: int = 100_000, repeats: int = 5) -> dict:
+    """Throughput and accuracy of ellipse_distance on points at known distances
+    (x(t) + d n(t) with d in (-0.9 b^2/a, 50) px, exact by construction)."""
+    rng = np.random.default_rng(1)
+    cu, cv, a, b, th = TRUTH
+    out = {}
+    for name, (lo, hi) in {"near (|d| < 1 px)": (-1.0, 1.0), "wide (-0.9 b^2/a .. 50 px)": (-0.9 * b * b / a, 50.0)}.items():
+        t, d = rng.uniform(0, 2 * np.pi, n), rng.uniform(lo, hi, n)
+        x, y = a * np.cos(t), b * np.sin(t)
+        nx, ny = np.cos(t) / a, np.sin(t) / b
+        nn = np.hypot(nx, ny)
+        lx, ly = x + d * nx / nn, y + d * ny / nn
+        c, s = np.cos(th), np.sin(th)
+        P = np.column_stack([cu + c * lx - s * ly, cv + s * lx + c * ly])
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            dist, _ = ellipse_distance(P, TRUTH)
+        dt = (time.perf_counter() - t0) / repeats
+        out[name] = {"n_points": n, "seconds": dt, "points_per_s": n / dt, "max_abs_error_px": float(np.max(np.abs(dist - d)))}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="100 trials per configuration")
@@ -155,6 +179,11 @@ def main() -> None:
     for arc, rows in nf.items():
         print(f"  {arc:7s} " + "  ".join(f"{k.split()[-1]}={v:.1e}" if isinstance(v, float) else f"{k}={v}" for k, v in rows.items()))
 
+    dist = distance_bench()
+    print("ellipse_distance on 1e5 points at known distances:")
+    for k, v in dist.items():
+        print(f"  {k:28s} {v['seconds'] * 1e3:7.1f} ms  ({v['points_per_s']:.2e} points/s)  max error {v['max_abs_error_px']:.1e} px")
+
     configs = []
     hdr = f"{'arc':7s} {'sigma':>5s} {'method':22s} {'conic/KCR':>9s} {'centre/KCR':>10s} {'bias/KCR':>8s} {'bias px':>8s} {'fail':>5s} {'fits/s':>7s}"
     print(hdr)
@@ -162,6 +191,7 @@ def main() -> None:
         for sigma in SIGMAS:
             cfg = run_config(arc, sigma, trials, rng)
             configs.append(cfg)
+            print(f"{arc:7s} {sigma:5.2f} KCR floors: conic {cfg['kcr_conic']:.3e}, centre {cfg['kcr_centre_px']:.3e} px")
             for name, r in cfg["methods"].items():
                 f = lambda x, fmt: "-" if x is None else format(x, fmt)  # noqa: E731
                 print(f"{arc:7s} {sigma:5.2f} {name:22s} {f(r['rms_conic_over_kcr'], '9.3f')} "
@@ -185,7 +215,7 @@ def main() -> None:
         "f0_px": 600.0, "trials": trials, "seed": args.seed, "quick": trials < 1000,
         "versions": {"numpy": np.__version__, "opencv": cv2.__version__, "skimage": skimage.__version__,
                      "python": platform.python_version()},
-        "noise_free_max_distance_px": nf, "configs": configs, "floors": checks,
+        "noise_free_max_distance_px": nf, "ellipse_distance": dist, "configs": configs, "floors": checks,
     }, indent=1))
     print(f"wrote {OUT}")
 

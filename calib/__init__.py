@@ -18,6 +18,8 @@ from ._errors import (
 )
 from .calibrate import calibrate, calibrate_from_edges
 from .calibration import Calibration
+from .cli import calibrate_files, cli_calibrate
+from .images import calibrate_images, views_from_images
 from .model import CameraModel
 from .plate import Plate
 from .views import View
@@ -36,4 +38,8 @@ __all__ = [
     "View",
     "calibrate",
     "calibrate_from_edges",
+    "calibrate_files",
+    "calibrate_images",
+    "cli_calibrate",
+    "views_from_images",
 ]

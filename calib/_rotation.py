@@ -10,15 +10,15 @@ def rodrigues(rvecs: np.ndarray) -> np.ndarray:
     ``R = I + sin(t) [k]x + (1 - cos(t)) [k]x^2`` with ``t = |r|``, ``k = r / t``."""
     r = np.asarray(rvecs, dtype=np.float64).reshape(-1, 3)
     t = np.linalg.norm(r, axis=1)
-    small = t < 1e-12
+    small = t < 1e-8
     ts = np.where(small, 1.0, t)
-    k = r / ts[:, None]
-    Kx = np.zeros((len(r), 3, 3))
-    Kx[:, 0, 1], Kx[:, 0, 2], Kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    Kx -= np.swapaxes(Kx, 1, 2)
-    s = np.where(small, 0.0, np.sin(ts))[:, None, None]
-    c = np.where(small, 0.0, 1 - np.cos(ts))[:, None, None]
-    return np.eye(3) + s * Kx + c * (Kx @ Kx)
+    W = np.zeros((len(r), 3, 3))  # [r]x
+    W[:, 0, 1], W[:, 0, 2], W[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+    W -= np.swapaxes(W, 1, 2)
+    # sin(t)/t and (1 - cos t)/t^2, with their series below 1e-8 rad
+    a = np.where(small, 1.0, np.sin(ts) / ts)[:, None, None]
+    b = np.where(small, 0.5, (1 - np.cos(ts)) / ts**2)[:, None, None]
+    return np.eye(3) + a * W + b * (W @ W)
 
 
 def rotation_angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:

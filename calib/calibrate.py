@@ -70,7 +70,7 @@ def _from_initial(data: ViewData, cam: CameraModel, init: InitialCalibration, me
         dist_coeffs=init.dist.copy(),
         image_size=data.image_size,
         rvecs=rv,
-        tvecs=tv + np.zeros_like(tv),
+        tvecs=tv.copy(),
         model=cam.name,
         method=method,
         parameter_names=[names[i] for i in keep],

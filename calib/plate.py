@@ -76,6 +76,9 @@ class Plate:
             return spec if isinstance(spec, Plate) else cls()
         if isinstance(spec, dict):
             return cls._from_dict(spec)
+        if all(hasattr(spec, f) for f in ("rows", "cols", "pitch_x_mm", "pitch_y_mm", "hole_radius_mm")):
+            # estimate.PlateModel or any object with the same fields
+            return cls(**{f: getattr(spec, f) for f in cls.__dataclass_fields__ if hasattr(spec, f)})
         text = str(spec).strip()
         if text in ("", "default"):
             return cls()

@@ -28,6 +28,9 @@ from .sphere import sphere_center, sphere_centers
 from .two_views import TwoViewSolution, circle_pose_two_views, solve_two_views
 
 # --- ellipse fitting (fit_*.py) -------------------------------------------
+from .ellipse_distance import ellipse_distance
+from .fit import EllipseFit, fit_ellipse
+from .kcr import conic_vector, kanatani_error, kcr_bound, kcr_centre_bound, kcr_rms
 
 # --- measuring chain (edges, detection, distortion, two-rim, measure) -----
 from .aperture import BACK_RIM, DROPPED, FRONT_RIM, ApertureBoundary, rim_circles, visible_aperture
@@ -38,6 +41,6 @@ from .edges_gradient import estimate_blur_px, gradient_edges
 from .edges_moment import moment_edges
 from .grid import GridIdentification, identify_grid
 from .two_rim import RimSplit, TwoRimFit, fit_two_rim_pose, split_rims
-from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, measure
+from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, PlateNormal, measure, plate_normal
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -65,6 +65,11 @@ class EdgePoints:
     profile_sigma_px : float
         Median width (sd, pixels) of the edge profile where the detector
         measures it (``"gradient"``), else NaN.
+    points_per_independent : float
+        How many neighbouring points share one point's worth of independent
+        information (their windows or filters overlap): the factor by which a
+        fit that treats the points as independent underestimates its
+        variances. 1 for independent points.
     """
 
     xy: np.ndarray
@@ -75,6 +80,7 @@ class EdgePoints:
     bias_correction_px: np.ndarray | None = None
     n_rejected: int = 0
     profile_sigma_px: float = float("nan")
+    points_per_independent: float = 1.0
 
     def __len__(self) -> int:
         return len(self.xy)

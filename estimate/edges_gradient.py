@@ -24,9 +24,15 @@ samples the curved boundary; equivalently, the disc's blurred profile is
 moved out along its normal by ``s^2 / (2 rho)``, with ``s^2`` the median of
 the measured widths and ``rho`` from an ellipse through the points.
 
-Noise: to first order, ``sd(eta) = sqrt(2) sd(M) / (2 |M_- - 2 M_0 + M_+|)``
-along the axis, with ``sd(M)`` the filtered noise; the three samples'
-correlation through the filter is ignored.
+Noise: to first order, ``eta`` is a linear function of ``log M`` at the three
+samples, and ``M`` of the gradient component along the normal; the three
+samples share the filter's support, so their covariance is the white pixel
+noise's variance times the derivative kernels' autocorrelation at lags 0, 1
+and 2 (:func:`_offset_sd`; ignoring it, as ``sqrt(2) sd(M) / (2 |M_- - 2 M_0
++ M_+|)`` does, made ``sigma_px`` 2.6x too small on blurred images).
+Neighbouring points share the filter's support too: about
+:data:`GRADIENT_CORRELATION_SPAN` ``* sigma_px`` px of arc per independent point
+(:attr:`EdgePoints.points_per_independent`).
 """
 
 from __future__ import annotations
@@ -46,6 +52,15 @@ from .edges import (
 )
 
 
+#: Arc length (in filter sigmas) per independent gradient edge point: the
+#: points' errors share the smoothing kernel's support along the edge. A
+#: Monte Carlo of the mean radius of an area-sampled disc (R = 22 px, sigma
+#: 1, blur 0 and 1, 40 noise draws) gives 2.2 points per independent one at
+#: 0.9 points per px of arc: 2.45 sigma (the autocorrelation of a Gaussian
+#: would give sqrt(4 pi) = 3.5; the log-parabola's differencing shortens it).
+GRADIENT_CORRELATION_SPAN = 2.45
+
+
 def _roi(conic, shape, margin):
     e = conic.to_ellipse()
     h, w = shape
@@ -54,12 +69,41 @@ def _roi(conic, shape, margin):
     return u0, u1, v0, v1
 
 
-def _filtered_noise_gain(sigma: float) -> float:
-    """Standard deviation of one gradient component per unit white pixel noise."""
+def _gradient_autocorrelation(sigma: float) -> np.ndarray:
+    """Autocorrelations of the two derivative-of-Gaussian kernels per unit
+    white pixel noise: ``A[i, j, k]`` = cov(g_i(x), g_j(x + k e_axis(k)))
+    for components i, j in (u, v) and lags k = 0..4 where lags 0-2 run
+    along u and 3-4 (lags 1, 2) along v."""
     size = int(8 * sigma) + 9
     delta = np.zeros((size, size))
     delta[size // 2, size // 2] = 1.0
-    return float(np.sqrt(np.sum(ndimage.gaussian_filter(delta, sigma, order=(0, 1)) ** 2)))
+    ku = ndimage.gaussian_filter(delta, sigma, order=(0, 1))
+    kv = ndimage.gaussian_filter(delta, sigma, order=(1, 0))
+    kern = (ku, kv)
+    shifts = ((0, 0), (0, 1), (0, 2), (1, 0), (2, 0))  # (dv, du)
+    A = np.empty((2, 2, len(shifts)))
+    for i in range(2):
+        for j in range(2):
+            for k, (dv, du) in enumerate(shifts):
+                A[i, j, k] = np.sum(kern[i] * np.roll(kern[j], (dv, du), axis=(0, 1)))
+    return A
+
+
+def _offset_sd(eta, curv, m, normals, horiz, A, noise_var):
+    """First-order sd of the offset ``eta`` (along the axis) from white pixel
+    noise of variance ``noise_var``, with the three magnitude samples'
+    correlation through the filter: ``M ~ g . n`` to first order, so
+    cov(M_a, M_b) = noise_var n^T A(b - a) n, and
+    d eta / d(log M_-, log M_0, log M_+) = ((1/2 - eta), 2 eta, -(1/2 + eta)) / curv."""
+    lag = np.where(horiz[:, None], [[0, 1, 2]], [[0, 3, 4]])  # lags 0, 1, 2 along the axis
+    nu, nv = normals[:, 0], normals[:, 1]
+    # symmetrised directional autocorrelation R(k) = n^T A(k) n
+    R = (nu**2)[:, None] * A[0, 0][lag] + (nv**2)[:, None] * A[1, 1][lag] + (nu * nv)[:, None] * (A[0, 1] + A[1, 0])[lag]
+    c = np.column_stack([(0.5 - eta) / m[:, 0], 2 * eta / m[:, 1], -(0.5 + eta) / m[:, 2]]) / curv[:, None]
+    r0, r1, r2 = R[:, 0], R[:, 1], R[:, 2]
+    var = (c[:, 0] ** 2 + c[:, 1] ** 2 + c[:, 2] ** 2) * r0 + 2 * r1 * (c[:, 0] * c[:, 1] + c[:, 1] * c[:, 2])
+    var += 2 * r2 * c[:, 0] * c[:, 2]
+    return np.sqrt(np.maximum(var * noise_var, 0.0))
 
 
 def _maxima(img, conic, sigma, band_px):
@@ -88,8 +132,8 @@ def _maxima(img, conic, sigma, band_px):
     xy = np.column_stack([c + u0 + eta * dc, r + v0 + eta * dr]).astype(np.float64)
     along = np.where(horiz, np.abs(normals[:, 0]), np.abs(normals[:, 1]))  # |cos| axis-to-normal
     s2 = -along**2 / curv
-    lin_curv = np.abs(mm - 2 * m0 + mp)
-    return xy, normals, s2, lin_curv, along, int((~is_max).sum())
+    mags = np.column_stack([mm, m0, mp])
+    return xy, normals, s2, (eta, curv, mags, horiz), along, int((~is_max).sum())
 
 
 def gradient_edges(
@@ -137,11 +181,13 @@ def gradient_edges(
     conic = coarse_conic(boundary)
     levels = blob_levels(img, conic, inner_px=3 * sigma + 2.5, outer_px=3 * sigma + 8.0)
     sign = 1.0 if levels.inside > levels.outside else -1.0
-    gain = _filtered_noise_gain(sigma) * max(levels.sigma_inside, levels.sigma_outside)
+    A = _gradient_autocorrelation(sigma)
+    # An edge pixel's noise lies between the two sides': their mean variance.
+    noise_var = 0.5 * (levels.sigma_inside**2 + levels.sigma_outside**2)
     for k in range(max(int(passes), 1)):
-        xy, normals, s2, lin_curv, along, n_rej = _maxima(img, conic, sigma, int(band_px))
+        xy, normals, s2, (eta, curv, mags, horiz), along, n_rej = _maxima(img, conic, sigma, int(band_px))
+        sd = _offset_sd(eta, curv, mags, normals, horiz, A, noise_var) * along
         normals = sign * normals
-        sd = np.sqrt(2) * gain / (2 * np.maximum(lin_curv, 1e-300)) * along
         pts = check_count(EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), None, n_rej))
         conic = fit_coarse_ellipse(pts.xy)
     shift = np.zeros(len(xy))
@@ -150,7 +196,10 @@ def gradient_edges(
         rho = ellipse_local_geometry(conic, xy).radius
         shift = float(np.median(s2)) / (2 * rho)
         xy = xy + shift[:, None] * normals
-    return EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), shift, n_rej, profile_sigma)
+    arc = np.sum(np.linalg.norm(np.diff(conic.boundary_points(721), axis=0), axis=1))
+    per_independent = max(GRADIENT_CORRELATION_SPAN * sigma * len(xy) / arc, 1.0)
+    return EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), shift, n_rej, profile_sigma,
+                      float(per_independent))
 
 
 def estimate_blur_px(image, boundary, *, sigma_px: float = 1.0) -> float:

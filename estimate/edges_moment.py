@@ -35,7 +35,10 @@ removes it. The window must hold the blurred transition: keep
 Noise: the window sum's variance is ``A_in s_in^2 + (N - A_in) s_out^2``; it
 maps to the edge through ``dA/dd`` (the arc's length in the window). Windows
 one pixel apart share most of their pixels: neighbouring points' errors are
-strongly correlated, about ``2 half_width + 1`` points per independent one.
+strongly correlated: a point's window spans ``(2 h + 1)`` px times
+:data:`WINDOW_TANGENT_SPAN` of arc, so there are about that many points per
+independent one (:attr:`EdgePoints.points_per_independent`; a fit that treats
+the points as independent must inflate its variances by this factor).
 """
 
 from __future__ import annotations
@@ -59,6 +62,19 @@ from .edges import (
 STRAIGHT_RADIUS_PX = 1e4
 
 _BISECTION_STEPS = 48
+
+#: With ``local_outside``, a window pixel counts as "outside" when its centre
+#: lies this far (px, plus 3 blur sigmas) beyond the coarse boundary: then it
+#: is fully outside for any edge orientation (half-diagonal 0.71 px) and a
+#: coarse boundary 0.3 px off.
+LOCAL_CLEARANCE_PX = 1.0
+#: Fewest outside pixels a window needs for its own outside level.
+MIN_LOCAL_PIXELS = 6
+#: Mean span of a square window along the boundary's tangent, in units of its
+#: side, over tangent directions (the chord through a square's centre: from
+#: 1 along an axis to sqrt(2) along a diagonal; its mean over angles is
+#: 4 asinh(1) / pi = 1.122).
+WINDOW_TANGENT_SPAN = 4 * np.arcsinh(1.0) / np.pi
 
 
 def _arc_primitive(x: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -156,31 +172,74 @@ def _solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: 
     return 0.5 * (lo + hi), ok
 
 
-def _one_pass(img, conic, levels, h, circular, blur):
+def _window_pixels(image: np.ndarray, centres: np.ndarray, h: int):
+    """Values (M, P) of the window's pixels and their offsets (P, 2) from its centre."""
+    k = np.arange(-h, h + 1)
+    dv, du = np.meshgrid(k, k, indexing="ij")
+    off = np.column_stack([du.ravel(), dv.ravel()])
+    vals = image[centres[:, 1:2] + off[:, 1], centres[:, 0:1] + off[:, 0]]
+    return vals, off.astype(np.float64)
+
+
+def _local_outside_levels(img, centres, d0, normals, rho, h, clearance):
+    """Mean grey level ``L_loc`` (M,) and count ``M_out`` (M,) of each window's
+    pixels whose centre lies more than ``clearance`` px outside the window's
+    osculating circle (the coarse boundary, offset ``d0`` along ``normals``)."""
+    vals, off = _window_pixels(img, centres, h)
+    o = (d0 - rho)[:, None] * normals  # disc centre relative to the window centre
+    dist = np.linalg.norm(off[None] - o[:, None], axis=2) - rho[:, None]
+    outer = dist > clearance
+    count = outer.sum(axis=1)
+    level = np.where(count > 0, np.sum(vals * outer, axis=1) / np.maximum(count, 1), np.nan)
+    return level, count
+
+
+def _one_pass(img, conic, levels, h, circular, blur, local_outside=False):
     centres = boundary_pixels(conic, img.shape, margin=h + 1)
     geo = ellipse_local_geometry(conic, centres.astype(np.float64))
     rho = geo.radius if circular else np.full(len(centres), STRAIGHT_RADIUS_PX)
     rho = np.minimum(rho, STRAIGHT_RADIUS_PX)
     n_pix = (2 * h + 1) ** 2
-    contrast = levels.inside - levels.outside
-    target = (_window_sums(img, centres, h) - n_pix * levels.outside) / contrast
+    out_level = np.full(len(centres), levels.outside)
+    n_out = np.zeros(len(centres))
+    if local_outside:
+        d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
+        loc, cnt = _local_outside_levels(img, centres, d0, geo.normals, rho, h, LOCAL_CLEARANCE_PX + 3 * blur)
+        use = cnt >= MIN_LOCAL_PIXELS
+        out_level = np.where(use, loc, out_level)
+        n_out = np.where(use, cnt, 0)
+    contrast = levels.inside - out_level
+    target = (_window_sums(img, centres, h) - n_pix * out_level) / contrast
     d, ok = _solve_offsets(target, geo.normals, rho, h, blur)
     # Edge points whose window holds both sides of the boundary, unambiguously.
     ok &= np.abs(d) <= h - 0.5
     eps = 1e-3
     slope = (_model_area(d + eps, geo.normals, rho, h) - _model_area(d - eps, geo.normals, rho, h)) / (2 * eps)
     a_in = np.clip(target, 0, n_pix)
-    var = a_in * levels.sigma_inside**2 + (n_pix - a_in) * levels.sigma_outside**2
-    sigma = np.sqrt(var) / (abs(contrast) * np.maximum(slope, 1e-9))
+    # Window sum minus N L_out: the pixels' own noise, and (local level) the
+    # level's, which the (N - M_out) pixels not used to estimate it share.
+    var = a_in * levels.sigma_inside**2 + (n_pix - n_out - a_in).clip(0) * levels.sigma_outside**2
+    var += np.where(n_out > 0, (n_pix - n_out) ** 2 / np.maximum(n_out, 1), 0.0) * levels.sigma_outside**2
+    sigma = np.sqrt(var) / (np.abs(contrast) * np.maximum(slope, 1e-9))
     xy = centres + d[:, None] * geo.normals
+    arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
+    per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(centres) / arc
     return EdgePoints(
         xy[ok], geo.normals[ok], sigma[ok], "moment",
         (levels.inside, levels.outside), np.zeros(int(ok.sum())), int((~ok).sum()),
+        points_per_independent=float(max(per_independent, 1.0)),
     )
 
 
 def moment_edges(
-    image, boundary, *, half_width: int = 4, circular: bool = True, blur_px: float = 0.0, passes: int = 3
+    image,
+    boundary,
+    *,
+    half_width: int = 4,
+    circular: bool = True,
+    blur_px: float = 0.0,
+    passes: int = 3,
+    local_outside: bool = False,
 ) -> EdgePoints:
     """Moment-preserving (area) subpixel edges with a circular-arc boundary.
 
@@ -204,6 +263,14 @@ def moment_edges(
         Blur pulls the plain window sum inwards by up to ``blur^2 / (2 rho)``
         (orientation-dependent); the model then integrates the blurred window
         over the disc instead (see :func:`estimate.edges_gradient.estimate_blur_px`).
+    local_outside : bool
+        Take each window's outside level from its own pixels that lie clearly
+        outside the boundary (more than :data:`LOCAL_CLEARANCE_PX` + 3 blur
+        sigmas) instead of the blob's single median. Needed where the
+        outside is not one level: the visible aperture of a hole in a thick
+        plate, whose back-rim arc borders the lit wall of the hole and whose
+        front-rim arc the dark front face. Costs some noise (the level's own,
+        included in ``sigma_px``).
     passes : int
         Passes (the geometry converges about 5x per pass); each after the first
         takes the normals and curvatures of an
@@ -232,7 +299,8 @@ def moment_edges(
     points = _one_pass(img, conic, levels, h, circular, blur)
     for _ in range(max(int(passes), 1) - 1):
         conic = fit_coarse_ellipse(check_count(points).xy)
-        points = _one_pass(img, conic, levels, h, circular, blur)
+        # The local level needs the boundary within ~0.3 px: from the second pass on.
+        points = _one_pass(img, conic, levels, h, circular, blur, local_outside)
     return check_count(points)
 
 

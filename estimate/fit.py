@@ -20,7 +20,18 @@ The covariance of ``(cu, cv, a, b, theta)`` is the first-order
 ``s^2 (J^T W J)^-1`` with ``J`` the orthogonal-distance Jacobian at the
 fitted ellipse over the inliers and ``s = sigma_px`` when given, else the
 residual estimate ``s^2 = sum w d^2 / (n - 5)``. For the geometric fit with
-``s = sigma_px`` this is the Cramer-Rao (= KCR) bound at the estimate.
+``s = sigma_px`` this is the Cramer-Rao (= KCR) bound at the estimate. For
+"algebraic" and "hyper" it is the same first-order expression evaluated at
+their ellipse (what an efficient estimator would achieve: right for hyper to
+first order, optimistic for the biased direct fit). After a Huber stage it
+is computed over the points within 3 sigma, unweighted.
+
+Refusals (:class:`InsufficientDataError`) beyond the input checks: the fit
+runs off to an ellipse 1000x larger than its points; a circle fits the
+points within 3 sigma while they turn by less than ``min_arc_deg``; or the
+first-order centre standard deviation exceeds the minor semi-axis (the arc
+is too short for the noise: the first-order theory, and any number it
+would give, no longer holds).
 """
 
 from __future__ import annotations
@@ -114,17 +125,15 @@ def _check_weights(weights, n: int) -> np.ndarray | None:
 
 
 # -- helpers ---------------------------------------------------------------------
-def _canonical(p: np.ndarray) -> tuple[np.ndarray, list[int]]:
-    """Parameters with a >= b and theta in [0, pi), and the column order of the Jacobian."""
+def _canonical(p: np.ndarray) -> np.ndarray:
+    """Parameters with a >= b and theta in [0, pi)."""
     cu, cv, a, b, th = p
-    order = [0, 1, 2, 3, 4]
     if a < b:
         a, b, th = b, a, th + np.pi / 2
-        order = [0, 1, 3, 2, 4]
     th = float(th % np.pi)
     if np.isclose(th, np.pi, rtol=0, atol=1e-15):
         th = 0.0
-    return np.array([cu, cv, a, b, th]), order
+    return np.array([cu, cv, a, b, th])
 
 
 def _covariance(J: np.ndarray, w: np.ndarray, d: np.ndarray, sigma_px: float | None) -> np.ndarray:
@@ -154,19 +163,23 @@ def _arc_deg(points: np.ndarray, e: Ellipse) -> float:
     return float(np.degrees(2 * np.pi - gaps.max()))
 
 
-def _turning_deg(points: np.ndarray) -> float:
+def _circle_turning(points: np.ndarray) -> tuple[float, float]:
     """Angle (degrees) the points subtend at the centre of their least-squares
-    circle (Kasa: ``x^2 + y^2 + D x + E y + F = 0`` on normalised points),
-    360 minus the largest gap. A circle (3 parameters) stays determined on
-    arcs far too short for an ellipse (5), so this measures how far the
-    boundary turns from the data alone, whatever ellipse the fit picked."""
-    x, _ = hartley_normalization(points)
+    circle (Kasa: ``x^2 + y^2 + D x + E y + F = 0``, on normalised points),
+    360 minus the largest gap, and the RMS distance (px) of the points to that
+    circle. A circle (3 parameters) stays determined on arcs far too short for
+    an ellipse (5): when the points are as close to it as to the ellipse, the
+    arc's turning is what decides whether the ellipse is determined."""
+    x, T = hartley_normalization(points)
     A = np.column_stack([x, np.ones(len(x))])
     sol, *_ = np.linalg.lstsq(A, -np.sum(x * x, axis=1), rcond=None)
     centre = -0.5 * sol[:2]
-    ang = np.sort(np.arctan2(x[:, 1] - centre[1], x[:, 0] - centre[0]))
+    r2 = float(centre @ centre - sol[2])
+    rel = x - centre
+    rms = float(np.sqrt(np.mean((np.hypot(rel[:, 0], rel[:, 1]) - np.sqrt(max(r2, 0.0))) ** 2))) / T[0, 0]
+    ang = np.sort(np.arctan2(rel[:, 1], rel[:, 0]))
     gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
-    return float(np.degrees(2 * np.pi - gaps.max()))
+    return float(np.degrees(2 * np.pi - gaps.max())), rms
 
 
 def _check_determined(e: Ellipse, cov: np.ndarray) -> None:
@@ -243,9 +256,10 @@ def fit_ellipse(
         Raise :class:`FitDidNotConvergeError` on non-convergence (default);
         otherwise return with ``converged=False``.
     min_arc_deg : float
-        The inliers must subtend at least this angle (degrees) at the centre
-        of their least-squares circle (how far the boundary turns); shorter
-        arcs raise :class:`InsufficientDataError`. 0 disables. Independently,
+        Points that a circle fits within 3 sigma must subtend at least this
+        angle (degrees) at its centre (how far the boundary turns), else
+        :class:`InsufficientDataError`: the ellipse's two extra parameters are
+        not supported by the data. 0 disables. Independently,
         a fit whose first-order centre standard deviation exceeds its minor
         semi-axis raises it too (too short an arc for the noise).
     inlier_threshold_px : float, optional
@@ -323,17 +337,19 @@ def fit_ellipse(
         scale = sigma if sigma is not None else robust_scale(d_all)
         inliers = np.abs(d_all) <= (thr if thr is not None else 3.0 * scale)
 
-    p, _ = _canonical(p)
+    p = _canonical(p)
     e = Ellipse(*(float(x) for x in p))
     _check_size(e, pts[inliers])  # a fit running off to infinity: the arc's fault, not the solver's
     if not converged and strict:
         raise FitDidNotConvergeError(f"{method} fit did not converge in {n_iter} iterations (tol = {tol})")
-    turning = _turning_deg(pts[inliers])
-    if turning < min_arc_deg:
-        raise InsufficientDataError(
-            f"arc too short to define an ellipse: the points turn by {turning:.1f} deg (< min_arc_deg = {min_arc_deg})"
-        )
     d_in, J = residuals_and_jacobian(pts[inliers], p)
+    turning, circle_rms = _circle_turning(pts[inliers])
+    noise = sigma if sigma is not None else float(np.sqrt(np.mean(d_in**2)))
+    if turning < min_arc_deg and circle_rms < 3.0 * noise:
+        raise InsufficientDataError(
+            f"arc too short to define an ellipse: the points turn by {turning:.1f} deg (< min_arc_deg = "
+            f"{min_arc_deg}) and a circle fits them within the noise ({circle_rms:.3g} px vs {noise:.3g} px)"
+        )
     cov = _covariance(J, w_all[inliers], d_in, sigma)
     _check_determined(e, cov)
     arc = _arc_deg(pts[inliers], e)

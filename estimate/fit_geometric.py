@@ -34,6 +34,10 @@ import numpy as np
 
 from .ellipse_distance import foot_points_local
 
+#: Steps below this fraction of the ellipse's size (~ sqrt(eps)) change the cost
+#: by less than its rounding, so cost comparisons cannot accept or reject them.
+_COST_FLOOR = 1e-8
+
 
 @dataclass(frozen=True)
 class GeometricSolution:
@@ -75,9 +79,9 @@ def fit_geometric_params(
 ) -> GeometricSolution:
     """Levenberg-Marquardt on the orthogonal distances from the initial ``p0``.
 
-    Converged when a step moves the ellipse by less than ``tol * max(1, a)``
-    pixels, or when no step can lower the cost any more at the floating-point
-    floor (relative gradient below ``1e-10``).
+    Converged when the Gauss-Newton step moves the ellipse by less than
+    ``tol * max(1, a)`` pixels, or by less than ``1e-8 * max(1, a)`` when the
+    cost can no longer tell better from worse (rounding floor).
     """
     w = np.ones(len(points)) if weights is None else weights
     sw = np.sqrt(w)
@@ -89,22 +93,30 @@ def fit_geometric_params(
         Jw, rw = J * sw[:, None], d * sw
         H, g = Jw.T @ Jw, Jw.T @ rw
         damp = np.diag(H) + 1e-12 * np.trace(H)
+        gn = -np.linalg.lstsq(H, g, rcond=None)[0]
+        scale = max(1.0, abs(p[2]), abs(p[3]))
+        if _step_size_px(gn, p) <= tol * scale:
+            # The undamped Gauss-Newton step is below the tolerance: take it and stop
+            # (comparing costs at the floating-point floor would only reject it by rounding).
+            d, J = residuals_and_jacobian(points, p + gn)
+            return GeometricSolution(p + gn, d, J, it, True)
         while True:
             try:
                 delta = -np.linalg.solve(H + lam * np.diag(damp), g)
             except np.linalg.LinAlgError:
                 delta = -np.linalg.lstsq(H + lam * np.diag(damp), g, rcond=None)[0]
             p_new = p + delta
-            if lam <= 1e-3 and _step_size_px(delta, p) <= tol * max(1.0, abs(p[2]), abs(p[3])):
-                # A Gauss-Newton step below the tolerance: take it and stop (comparing
-                # costs at the floating-point floor would only reject it by rounding).
-                d, J = residuals_and_jacobian(points, p_new)
-                return GeometricSolution(p_new, d, J, it, True)
             if p_new[2] > 0 and p_new[3] > 0:
                 d_new, J_new = residuals_and_jacobian(points, p_new)
                 cost_new = float(np.sum(w * d_new * d_new))
-                if cost_new <= cost:
+                if cost_new <= cost * (1.0 + 1e-15):
                     break
+            if _step_size_px(gn, p) <= _COST_FLOOR * scale:
+                # A cost comparison cannot resolve steps below sqrt(eps) of the scale
+                # (the cost is quadratic in them): the rejection is rounding. Take the
+                # Gauss-Newton step (it shrinks linearly, by ~sigma / radius per step).
+                d, J = residuals_and_jacobian(points, p + gn)
+                return GeometricSolution(p + gn, d, J, it, True)
             lam *= 10.0
             if lam > 1e16:
                 # No descent at the floating-point floor: converged if the gradient vanishes there.

@@ -8,11 +8,14 @@ the assigned nodes nearest to it, and a blob within ``tol`` of a prediction
 is assigned. A homography (``cv2.findHomography``, least squares) from all
 assigned lattice nodes to their centres then predicts every node of the
 grid, which bridges missing holes and re-checks every assignment. The
-lattice is finally oriented so that column indices grow towards +u and row
-indices towards +v, and shifted so that the smallest observed indices are
-0 (an image alone cannot tell a symmetric plate's 180-degree rotation, nor,
-with a whole border row missing, which row is missing: ``offset_ambiguous``
-says so).
+lattice is finally oriented as the plate frame (``shared/CONVENTIONS.md``):
+the column index grows along the plate's +x, whose rough image direction the
+caller gives (``x_axis_px``; an image alone cannot tell a rectangular grid
+from its 180-degree rotation), and the row index along +y, which for a plate
+seen from its front is fixed by the hand of the frame (+y points "up" in the
+image when +x points right). Indices are shifted so that the smallest
+observed ones are 0: with a whole border row or column missing, which one is
+missing is unknown, and ``offset_ambiguous`` says so.
 """
 
 from __future__ import annotations
@@ -93,7 +96,49 @@ def _grow(c, seed, e1, e2, tol):
     return lat
 
 
-def identify_grid(detections, rows: int, cols: int, *, tol: float = 0.3) -> GridIdentification:
+#: The plate's +x must be this much closer (in |cos| of the angle) to one
+#: lattice axis than to the other for ``x_axis_px`` to pick it.
+MIN_AXIS_MARGIN = 0.2
+
+
+def _lattice_axes(lat: np.ndarray, img: np.ndarray) -> np.ndarray:
+    """Image directions (2, 2) of the two lattice axes (rows of the result),
+    from the least-squares affine map lattice -> image of the nodes."""
+    L = np.column_stack([lat, np.ones(len(lat))]).astype(np.float64)
+    A = np.linalg.lstsq(L, img, rcond=None)[0]
+    return A[:2]
+
+
+def _orient(lat_all: np.ndarray, ok: np.ndarray, c: np.ndarray, x_axis_px) -> np.ndarray:
+    """(row, col) ids from raw lattice coordinates: the lattice axis nearer the
+    hint ``x_axis_px`` (either sign) is the plate's x (column index), growing
+    along the hint; the plate's y (row index) then grows along the image
+    direction that makes (x, y, z towards the camera) right-handed: with v
+    pointing down, ``x_img cross y_img < 0`` (a plate facing the camera
+    upright has +y pointing up in the image)."""
+    hint = np.asarray(x_axis_px, dtype=np.float64).reshape(-1)
+    if hint.shape != (2,) or not np.all(np.isfinite(hint)) or np.linalg.norm(hint) == 0:
+        raise InvalidInputError(f"x_axis_px must be a finite non-zero image direction (du, dv), got {x_axis_px!r}")
+    axes = _lattice_axes(lat_all[ok], c[ok])
+    cos = axes @ hint / (np.linalg.norm(axes, axis=1) * np.linalg.norm(hint))
+    ix = int(np.argmax(np.abs(cos)))
+    if abs(cos[ix]) - abs(cos[1 - ix]) < MIN_AXIS_MARGIN:
+        ang = np.rad2deg(np.arccos(np.clip(np.abs(cos), 0, 1)))
+        raise FeatureNotFoundError(
+            f"x_axis_px {tuple(hint)} is {ang[0]:.0f} and {ang[1]:.0f} deg from the two lattice axes: "
+            "cannot tell which is the plate's x; give a closer hint"
+        )
+    x_img = np.sign(cos[ix]) * axes[ix]
+    y_img = axes[1 - ix]
+    y_sign = -1.0 if x_img[0] * y_img[1] - x_img[1] * y_img[0] > 0 else 1.0
+    col = lat_all[:, ix] * int(np.sign(cos[ix]))
+    row = lat_all[:, 1 - ix] * int(y_sign)
+    return np.column_stack([row, col])
+
+
+def identify_grid(
+    detections, rows: int, cols: int, *, tol: float = 0.3, x_axis_px=(1.0, 0.0)
+) -> GridIdentification:
     """Assign each blob its (row, col) on a plate of rows x cols holes.
 
     Parameters
@@ -104,6 +149,13 @@ def identify_grid(detections, rows: int, cols: int, *, tol: float = 0.3) -> Grid
     tol : float
         A blob is matched to a predicted node within ``tol`` times the median
         nearest-neighbour spacing.
+    x_axis_px : (du, dv)
+        Rough image direction of the plate's +x axis (along a row of holes),
+        which the caller knows from the set-up (an approximate pose projects
+        it: ``K @ R @ e_x``). It resolves the 180-degree ambiguity of a
+        rectangular grid, which the image alone cannot; the default, +u, is
+        a camera upright in front of the plate. The plate must be seen from
+        its front side (the hand of the grid is then fixed).
 
     Returns
     -------
@@ -114,7 +166,9 @@ def identify_grid(detections, rows: int, cols: int, *, tol: float = 0.3) -> Grid
     InsufficientDataError
         Fewer than 4 blobs, or collinear ones, on a plate that has two axes.
     FeatureNotFoundError
-        The blobs span more rows or columns than the plate has.
+        The blobs span more rows or columns than the plate has (with the
+        orientation that ``x_axis_px`` gives), or ``x_axis_px`` is about as
+        close to both lattice axes.
     """
     rows, cols = int(rows), int(cols)
     if rows < 1 or cols < 1:
@@ -124,7 +178,7 @@ def identify_grid(detections, rows: int, cols: int, *, tol: float = 0.3) -> Grid
     if n == 1 and rows * cols == 1:
         return GridIdentification(np.zeros((1, 2), int), np.eye(3), (), False)
     if rows == 1 or cols == 1:
-        return _identify_line(c, rows, cols)
+        return _identify_line(c, rows, cols, x_axis_px)
     if n < 4:
         raise InsufficientDataError(f"grid identification needs at least 4 blobs, got {n}")
     seed, e1, e2, spacing = _seed_basis(c)
@@ -143,18 +197,14 @@ def identify_grid(detections, rows: int, cols: int, *, tol: float = 0.3) -> Grid
     best = np.argmin(d, axis=1)
     ok = d[np.arange(n), best] < tol * spacing
     lat_all = nodes[best].astype(int)
-    # Orient: the lattice axis closer to +u is the column index.
-    Hl = H / H[2, 2]
-    a1, a2 = Hl[:2, 0], Hl[:2, 1]
-    col_axis = 0 if abs(a1[0]) / np.linalg.norm(a1) >= abs(a2[0]) / np.linalg.norm(a2) else 1
-    colv, rowv = (a1, a2) if col_axis == 0 else (a2, a1)
-    col_idx = lat_all[:, col_axis] * (1 if colv[0] >= 0 else -1)
-    row_idx = lat_all[:, 1 - col_axis] * (1 if rowv[1] >= 0 else -1)
-    ids = np.column_stack([row_idx, col_idx])
+    ids = _orient(lat_all, ok, c, x_axis_px)
     ids[ok] -= ids[ok].min(axis=0)
     extent = ids[ok].max(axis=0) + 1
     if extent[0] > rows or extent[1] > cols:
-        raise FeatureNotFoundError(f"blobs span {extent[0]} x {extent[1]} grid nodes, more than the plate's {rows} x {cols}")
+        hint = " (is x_axis_px 90 degrees off?)" if extent[1] <= rows and extent[0] <= cols else ""
+        raise FeatureNotFoundError(
+            f"blobs span {extent[0]} x {extent[1]} grid nodes, more than the plate's {rows} x {cols}{hint}"
+        )
     dup = _duplicates(ids, ok)
     unassigned = tuple((int(i), "not on the plate's grid") for i in np.flatnonzero(~ok)) + tuple(
         (int(i), "two blobs on one grid node") for i in dup
@@ -177,8 +227,10 @@ def _duplicates(ids, ok) -> list[int]:
     return sorted(set(dup))
 
 
-def _identify_line(c, rows, cols) -> GridIdentification:
-    """A single row (or column): order the blobs along their principal direction."""
+def _identify_line(c, rows, cols, x_axis_px) -> GridIdentification:
+    """A single row (or column): order the blobs along their principal
+    direction, oriented along the plate's +x (a row) or +y (a column: the
+    hint turned by -90 degrees in the image, as the hand of the frame says)."""
     n = len(c)
     if n > rows * cols:
         raise FeatureNotFoundError(f"{n} blobs for a plate of {rows} x {cols} holes")
@@ -186,10 +238,11 @@ def _identify_line(c, rows, cols) -> GridIdentification:
         return GridIdentification(np.zeros((1, 2), int), np.eye(3), (), rows * cols > 1)
     m = c - c.mean(0)
     direction = np.linalg.svd(m, full_matrices=False)[2][0]
-    if abs(direction[0]) >= abs(direction[1]):
-        direction *= np.sign(direction[0])
-    else:
-        direction *= np.sign(direction[1])
+    hint = np.asarray(x_axis_px, dtype=np.float64).reshape(2)
+    along = hint if cols > 1 else np.array([hint[1], -hint[0]])
+    if abs(direction @ along) < 1e-6 * np.linalg.norm(along):
+        raise FeatureNotFoundError("x_axis_px is perpendicular to the row of holes: cannot orient it")
+    direction *= np.sign(direction @ along)
     t = m @ direction
     spacing = np.median(np.diff(np.sort(t)))
     k = np.rint((t - t.min()) / spacing).astype(int)

@@ -79,9 +79,12 @@ def kcr_bound(points_true, conic: Conic, sigma_px: float, f0: float = F0_PX) -> 
     xi, V0 = xi_vectors(x, f0), v0_matrices(x, f0)
     w = 1.0 / np.einsum("j,ijk,k->i", theta, V0, theta)
     M = np.einsum("i,ij,ik->jk", w, xi, xi)
-    evals, U = np.linalg.eigh(M)
+    # Invert in the tangent space of the true theta (P = I - theta theta^T): the
+    # computed M's own null vector differs from theta by rounding x conditioning.
+    P = np.eye(6) - np.outer(theta, theta)
+    evals, U = np.linalg.eigh(P @ M @ P)
     U5 = U[:, 1:]
-    return sigma**2 * (U5 / evals[1:]) @ U5.T
+    return sigma**2 * P @ ((U5 / evals[1:]) @ U5.T) @ P
 
 
 def centre_jacobian(theta: np.ndarray, f0: float = F0_PX) -> np.ndarray:

@@ -51,8 +51,47 @@ def section_va_job(out: Path) -> JobResult:
                      [(f.name, caption) for f, caption in files], ok=counts["MISMATCH"] == 0)
 
 
+def section_vb_job(out: Path, config=None) -> JobResult:
+    """Section V-B re-created in simulation: calibration, Tables I and II, figures."""
+    from .section_vb import SectionVBConfig, run_section_vb
+    from .section_vb_report import summary_markdown, write_section_vb
+
+    import time
+
+    cfg = config or SectionVBConfig()
+    t0 = time.perf_counter()
+    result = run_section_vb(out / "section_vb", cfg)
+    files, data = write_section_vb(result, out)
+    result.timings_s["total_s"] = time.perf_counter() - t0
+    summary, ok = summary_markdown(result, data)
+    return JobResult("Section V-B: calibration and Tables I, II on a rendered plate", summary,
+                     setup_section_vb(result), files, ok=ok)
+
+
+def setup_section_vb(result) -> dict:
+    """The set-up of the Section V-B job, as the report lists it."""
+    s, c = result.scene, result.config
+    cam = s.camera
+    return {
+        "plate": f"{s.plate.cols} x {s.plate.rows} through-holes of {s.plate.hole_diameter_mm} mm at "
+                 f"{s.plate.pitch_x_mm} mm pitch, {s.plate.thickness_mm} mm thick, back-lit",
+        "inclination": f"plate normal at (alpha, beta, gamma) = {tuple(c.reference_deg)} deg to the camera axes, "
+                       f"hole grid centre on the axis at 864 mm",
+        "camera": f"{cam.width} x {cam.height} px, fx = {cam.fx:g}, fy = {cam.fy:g}, cx = {cam.cx:g}, cy = {cam.cy:g} px, "
+                  f"distortion {tuple(cam.distortion)}, pinhole (f_number {cam.f_number:g})",
+        "sensor": f"EMVA 1288 preset {s.sensor.preset}: {s.sensor.bits}-bit, QE {s.sensor.quantum_efficiency:g}, "
+                  f"dark noise {s.sensor.dark_noise_e:g} e-, full well {s.sensor.saturation_capacity_e:g} e-, "
+                  f"PRNU {s.sensor.prnu:g}, DSNU {s.sensor.dsnu_e:g} e-",
+        "render": f"Mitsuba 3 ({result.frame.variant}), {c.spp} spp (tilt sweep {c.tilt_spp} spp), seed {c.seed}",
+        "calibration": f"calib.calibrate, model {c.calib_model}, one plate pose at stage offsets {list(c.stage_offsets_mm)} mm",
+        "measuring chain": f"estimate.measure, {c.detector} edges, two-rim thick-plate fit",
+        "tilt sweep": f"{list(c.tilts_deg)} deg about the camera's x axis",
+        "world frame": "plate frame at stage 0, shifted so the circle centres are at z = 10 mm",
+    }
+
+
 #: The jobs of ``circlepose paper``, in order.
-JOBS: list[tuple[str, Job]] = [("section_va", section_va_job)]
+JOBS: list[tuple[str, Job]] = [("section_va", section_va_job), ("section_vb", section_vb_job)]
 
 
 def run_paper(out: Path | str = "out/paper", jobs: list[str] | None = None) -> list[JobResult]:
@@ -85,4 +124,4 @@ def report_markdown(results: list[tuple[str, JobResult]], versions: dict) -> str
     return "\n".join(parts)
 
 
-__all__ = ["JOBS", "JobResult", "run_paper", "section_va_job", "report_markdown", "markdown_table"]
+__all__ = ["JOBS", "JobResult", "run_paper", "section_va_job", "section_vb_job", "report_markdown", "markdown_table"]

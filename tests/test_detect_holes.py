@@ -17,9 +17,13 @@ def plate_image(centres, R, shape=(200, 260), lo=0.05, hi=0.9):
     return lo + (hi - lo) * np.clip(cover, 0, 1)
 
 
-def perspective_grid(rows, cols):
-    """Grid nodes (col, row) through a mild perspective homography, in pixels."""
-    H = np.array([[38.0, 6.0, 40.0], [-4.0, 36.0, 35.0], [0.0006, 0.004, 1.0]])
+def perspective_grid(rows, cols, H=None):
+    """Grid nodes (row, col) and their image (u, v) through a mild perspective
+    homography of the plate's (x, y) = (col, row): a plate seen from its front,
+    +x to the right and so +y up (v = 35 + 36 (rows - 1 - row) + ...)."""
+    if H is None:
+        H = np.array([[38.0, -6.0, 40.0 + 6.0 * (rows - 1)], [-4.0, -36.0, 35.0 + 36.0 * (rows - 1)],
+                      [0.0006, -0.004, 1.0 + 0.004 * (rows - 1)]])
     rc = np.array([(r, c) for r in range(rows) for c in range(cols)])
     p = np.column_stack([rc[:, 1], rc[:, 0], np.ones(len(rc))]) @ H.T
     return rc, p[:, :2] / p[:, 2:]
@@ -47,6 +51,22 @@ def test_detects_and_identifies_with_missing_merged_and_cut_holes():
     truth = rc[keep][np.argmin(d, axis=1)]
     np.testing.assert_array_equal(ident.ids, truth)  # exact ids despite the gap
     assert not ident.offset_ambiguous
+
+
+def test_grid_orientation_follows_the_plate_frame_and_the_hint():
+    rc, uv = perspective_grid(3, 4)
+    # +y of the plate points up in the image: row 0 is the bottom row.
+    assert uv[rc[:, 0] == 0, 1].min() > uv[rc[:, 0] == 2, 1].max()
+    np.testing.assert_array_equal(identify_grid(uv, 3, 4).ids, rc)
+    # The plate turned by 180 degrees in its plane (camera upside down): the
+    # image alone is the same kind of grid; the hint that +x points left
+    # resolves it, and the default hint gives the rotated ids, not an error.
+    flipped = uv.mean(0) * 2 - uv
+    np.testing.assert_array_equal(identify_grid(flipped, 3, 4, x_axis_px=(-1.0, 0.1)).ids, rc)
+    np.testing.assert_array_equal(identify_grid(flipped, 3, 4).ids, (2, 3) - rc)
+    # A hint half-way between the two axes is refused, not guessed.
+    with pytest.raises(FeatureNotFoundError, match="x_axis_px"):
+        identify_grid(uv, 3, 4, x_axis_px=(1.0, 1.0))
 
 
 def test_dark_polarity_finds_a_silhouette():

@@ -59,12 +59,21 @@ def test_short_arc_is_insufficient_data():
             fit_ellipse(X, method)
 
 
-def test_short_exact_arc_passes_only_when_allowed():
-    X = ellipse_points(GENERIC, 20, 30.0)  # exact: determined, but below min_arc_deg = 45
+def test_short_arc_of_a_circle_within_noise_is_refused():
+    """0.05 px noise on a 30-degree arc of a circle of radius 25 px: a circle fits it,
+    the ellipse's extra parameters are noise (refused), unless min_arc_deg allows it."""
+    rng = np.random.default_rng(2)
+    X = ellipse_points((50.0, 60.0, 25.0, 25.0, 0.0), 30, 30.0) + rng.normal(0, 0.05, (30, 2))
     with pytest.raises(InsufficientDataError, match="min_arc_deg"):
-        fit_ellipse(X)
-    fit = fit_ellipse(X, min_arc_deg=20.0)
-    assert abs(fit.ellipse.cu - GENERIC[0]) < 1e-8
+        fit_ellipse(X, sigma_px=0.05)
+
+
+def test_short_exact_arc_is_determined():
+    """Exact points on a 30-degree arc do determine the ellipse: no refusal, and the
+    double-precision fit is within 1e-7 px (ill-conditioned: error ~ eps * kappa)."""
+    X = ellipse_points(GENERIC, 20, 30.0)
+    fit = fit_ellipse(X)
+    assert abs(fit.ellipse.cu - GENERIC[0]) < 1e-7 and abs(fit.ellipse.a - GENERIC[2]) < 1e-7
 
 
 def test_non_convergence():

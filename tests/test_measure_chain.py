@@ -17,7 +17,7 @@ def plate_truth(tilt_deg=15.0):
     circles = {}
     for r in range(2):
         for c in range(3):
-            p = R @ np.array([(c - 1) * PITCH, (r - 0.5) * PITCH, 0]) + (0, 0, Z)
+            p = R @ np.array([(c - 1) * PITCH, (0.5 - r) * PITCH, 0]) + (0, 0, Z)  # plate +y up: right-handed
             circles[(r, c)] = Circle(p, n, RADIUS)
     return circles
 

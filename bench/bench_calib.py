@@ -1,0 +1,117 @@
+"""Benchmark of calib: circle-aware calibration against OpenCV on ellipse centres.
+
+Synthetic-edge mode (now): each view's edge points are the exactly projected,
+then distorted, boundary of every hole's visible aperture (front rim for a
+thin plate, arcs of both rims for a 6 mm plate) plus 0.05 px Gaussian noise
+(``calib.synthetic``); camera 1280 x 1024, fx = 2300 px, k1 = -0.12, k2 = 0.02;
+views at 650-900 mm, tilted 10-60 degrees. For each plate it prints, for
+OpenCV's ``calibrateCamera`` on ellipse centres, the corrected-centre
+iteration and the conic bundle (ours): the errors of fx, fy, cx, cy, k1, k2
+and of the view poses on one set, then over repeated noise draws on fixed
+poses the mean error (bias), the RMS error and the ratio of the RMS error to
+the mean reported standard deviation. Results: bench/results/bench_calib.json.
+A rendered-image mode will join once ``render`` and the edge detector exist.
+
+Usage: ``python bench/bench_calib.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import calib  # noqa: E402
+from calib._rotation import rodrigues, rotation_angle_deg  # noqa: E402
+from calib.synthetic import default_camera, random_poses, synthetic_views  # noqa: E402
+
+PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2")
+METHODS = ("opencv", "centres", "conics")
+
+
+def errors(cal: calib.Calibration, cam, rv, tv) -> dict:
+    truth = {"fx": cam.K[0, 0], "fy": cam.K[1, 1], "cx": cam.K[0, 2], "cy": cam.K[1, 2], "k1": cam.dist[0], "k2": cam.dist[1]}
+    vals = cal.camera_values
+    out = {p: float(vals[p] - truth[p]) for p in PARAMS}
+    rot = rotation_angle_deg(rodrigues(cal.rvecs), rodrigues(rv))
+    out["rot_deg_max"] = float(rot.max())
+    out["t_mm_max"] = float(np.linalg.norm(cal.tvecs - tv, axis=1).max())
+    out["rms_px"] = cal.rms_px
+    out["std"] = {p: cal.std.get(p, float("nan")) for p in PARAMS}
+    return out
+
+
+def run_plate(thickness: float, n_views: int, ppr: int, n_draws: int, seed: int) -> dict:
+    plate = calib.Plate(thickness_mm=thickness)
+    cam = default_camera()
+    rng = np.random.default_rng(seed)
+    rv, tv = random_poses(rng, n_views, plate, cam)
+    single, draws = {}, {m: [] for m in METHODS}
+    for d in range(n_draws):
+        views = synthetic_views(np.random.default_rng(seed * 1000 + d), plate, cam, rv, tv, 0.05, ppr)
+        for m in METHODS:
+            t0 = time.perf_counter()
+            e = errors(calib.calibrate(views, plate, model="k1k2", method=m), cam, rv, tv)
+            e["seconds"] = time.perf_counter() - t0
+            draws[m].append(e)
+            if d == 0:
+                single[m] = e
+    summary = {}
+    for m in METHODS:
+        s = {}
+        for p in PARAMS:
+            err = np.array([e[p] for e in draws[m]])
+            sd = np.array([e["std"][p] for e in draws[m]])
+            rms = float(np.sqrt(np.mean(err**2)))
+            s[p] = {
+                "bias": float(err.mean()),
+                "bias_se": float(err.std(ddof=1) / np.sqrt(len(err))) if len(err) > 1 else float("nan"),
+                "rms_error": rms,
+                "mean_reported_sigma": float(sd.mean()),
+                "ratio_rms_to_sigma": rms / float(sd.mean()),
+            }
+        s["rot_deg_max_mean"] = float(np.mean([e["rot_deg_max"] for e in draws[m]]))
+        s["t_mm_max_mean"] = float(np.mean([e["t_mm_max"] for e in draws[m]]))
+        s["seconds_mean"] = float(np.mean([e["seconds"] for e in draws[m]]))
+        summary[m] = s
+    return {"thickness_mm": thickness, "n_views": n_views, "points_per_rim": ppr, "n_draws": n_draws, "single_set": single, "repeated": summary}
+
+
+def print_plate(r: dict) -> None:
+    print(f"\n== plate {r['thickness_mm']:g} mm, {r['n_views']} views, {r['points_per_rim']} pts/rim, sigma 0.05 px ==")
+    print("one set: error (estimate - truth); pixels, k dimensionless; poses: worst view")
+    print(f"{'method':<8}" + "".join(f"{p:>10}" for p in PARAMS) + f"{'rot deg':>10}{'t mm':>9}{'RMS px':>9}")
+    for m, e in r["single_set"].items():
+        print(f"{m:<8}" + "".join(f"{e[p]:>10.4f}" for p in PARAMS) + f"{e['rot_deg_max']:>10.4f}{e['t_mm_max']:>9.3f}{e['rms_px']:>9.4f}")
+    print(f"over {r['n_draws']} noise draws: bias (se) | RMS error | RMS / reported sigma")
+    for m, s in r["repeated"].items():
+        cells = "  ".join(f"{p} {s[p]['bias']:+.4f}({s[p]['bias_se']:.4f})|{s[p]['rms_error']:.4f}|{s[p]['ratio_rms_to_sigma']:.2f}" for p in PARAMS)
+        print(f"{m:<8} {cells}  [{s['seconds_mean']:.1f} s/cal]")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer views, points and draws (a smoke run)")
+    ap.add_argument("--draws", type=int, default=None)
+    args = ap.parse_args()
+    n_views, ppr, draws = (6, 90, 6) if args.quick else (10, 180, 50)
+    draws = args.draws or draws
+    results = {"mode": "synthetic-edges", "quick": args.quick, "camera": {"K": default_camera().K.tolist(), "dist": default_camera().dist.tolist()}, "plates": []}
+    for T in (0.0, 6.0):
+        r = run_plate(T, n_views, ppr, draws, seed=7)
+        print_plate(r)
+        results["plates"].append(r)
+    out = Path(__file__).resolve().parent / "results" / "bench_calib.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(results, indent=1))
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""The command line's entry: ``circlepose calibrate IMAGES... --plate PLATE --out calib.json``.
+
+:func:`cli_calibrate` reads the images (16-bit PNG/TIFF or any format OpenCV
+reads; colour is converted to grey), runs :func:`calib.calibrate_images` with a
+tqdm progress bar, writes the JSON (``out_path``) and an OpenCV FileStorage
+YAML beside it (same name, ``.yaml``), and prints the per-view residual table.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from ._errors import InvalidCalibInputError
+from .calibration import Calibration
+from .images import calibrate_images
+from .plate import Plate
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """A grey-level float image from a file. Raises InvalidCalibInputError."""
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise InvalidCalibInputError(f"cannot read image {path}")
+    if img.ndim == 3:
+        img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
+    return img.astype(np.float64)
+
+
+def cli_calibrate(
+    image_paths: Sequence[str | Path], plate_path_or_spec, out_path: str | Path, progress: bool = True, model: str = "k1k2"
+) -> Calibration:
+    """Calibrate from image files, write ``out_path`` (JSON) and its ``.yaml``,
+    print the per-view residual table, and return the calibration."""
+    paths = [Path(p) for p in image_paths]
+    if not paths:
+        raise InvalidCalibInputError("no images given")
+    plate = Plate.from_spec(plate_path_or_spec)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm
+    images = [read_image(p) for p in paths]
+    cal = calibrate_images(images, plate, model=model, names=[p.name for p in paths], progress=bar)
+    out = Path(out_path)
+    cal.save(out)
+    cal.save_opencv_yaml(out.with_suffix(".yaml"))
+    print(cal.residual_table(), file=sys.stdout)
+    return cal
+
+
+def calibrate_files(image_paths: Sequence[str | Path], plate: str | Path, out: str | Path) -> Path:
+    """The entry ``experiments/calibrate_cmd.py`` looks for: :func:`cli_calibrate`
+    with a progress bar; returns the JSON's path."""
+    cli_calibrate(image_paths, plate, out, progress=True)
+    return Path(out)

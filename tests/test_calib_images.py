@@ -1,0 +1,53 @@
+"""The image path: detection, identification and subpixel edges of the
+measuring chain, then the conic bundle, on exactly rasterised thin-plate
+images (3 views, 15-35 deg, 700-850 mm, k1 = -0.12; box-filtered, noise-free;
+``_calib_raster.py``). Reported sigmas here are ~0.04 px in fx and ~0.02 px in
+cx; OpenCV on ellipse centres is off by about -0.4 px in fx on this set."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+import calib
+from calib.synthetic import synthetic_set
+
+from _calib_helpers import camera_errors
+from _calib_raster import raster_plate
+
+
+@functools.lru_cache(maxsize=None)
+def _image_set():
+    s = synthetic_set(11, 3, calib.Plate(thickness_mm=0.0), points_per_rim=8, tilt_deg=(15, 35), distance_mm=(700, 850))
+    images = [raster_plate(s.plate, s.camera, r, t, sub=4) for r, t in zip(s.rvecs, s.tvecs)]
+    return s, calib.views_from_images(images, s.plate), images
+
+
+def test_calibrate_images_recovers_the_camera_and_beats_ellipse_centres():
+    s, views, _ = _image_set()
+    assert [len(v.holes) for v in views] == [30, 30, 30]
+    cal = calib.calibrate(views, s.plate)
+    err, std = camera_errors(cal, s.camera), cal.std
+    for p in ("fx", "fy", "cx", "cy", "k1"):
+        assert abs(err[p]) < 4 * std[p] + 0.02 * (p in ("fx", "fy", "cx", "cy")), (p, err[p], std[p])
+    assert max(abs(err["fx"]), abs(err["fy"])) < 0.2
+    cv = camera_errors(calib.calibrate(views, s.plate, method="opencv"), s.camera)
+    assert 3 * max(abs(err["fx"]), abs(err["fy"])) < min(abs(cv["fx"]), abs(cv["fy"]))
+    assert cal.rms_px < 0.03
+
+
+def test_cli_calibrate_writes_json_and_yaml(tmp_path, capsys):
+    import cv2
+
+    s, _, images = _image_set()
+    paths = []
+    for i, img in enumerate(images):
+        p = tmp_path / f"v{i}.png"
+        cv2.imwrite(str(p), np.round(img * 65535).astype(np.uint16))
+        paths.append(p)
+    out = tmp_path / "calib.json"
+    cal = calib.cli_calibrate(paths, s.plate, out, progress=False)
+    assert out.is_file() and (tmp_path / "calib.yaml").is_file()
+    assert abs(calib.Calibration.load(out).fx - s.camera.K[0, 0]) < 0.3
+    assert "v2.png" in capsys.readouterr().out

@@ -1,0 +1,124 @@
+"""Section V-B job: the tiny variant end to end, and its set-up against the truth."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from experiments import ExperimentError
+from experiments import paper
+from experiments import section_vb as vb
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper_vb")
+    jobs = [("section_vb", lambda o: paper.section_vb_job(o, vb.SectionVBConfig.quick()))]
+    mp = pytest.MonkeyPatch()
+    mp.setattr(paper, "JOBS", jobs)
+    try:
+        (result,) = paper.run_paper(out, ["section_vb"])
+    finally:
+        mp.undo()
+    return out, result
+
+
+def test_paper_pose_has_the_papers_reference_angles():
+    scene = vb.scaled_scene(vb.SectionVBConfig())
+    R = scene.plate_to_camera.R
+    # the printed angles are rounded to 0.01 deg (their cosines are not exactly a unit vector):
+    # normalising moves each by less than half a printed digit
+    np.testing.assert_allclose(vb.paper_angles_deg(R[:, 2]), vb.PAPER_REFERENCE_DEG, atol=5e-3)
+    # the centre of the hole grid lies on the optical axis at the focused distance
+    centre = scene.plate_to_camera.apply(np.array([[92.5, 74.0, 0.0]]))[0]
+    np.testing.assert_allclose(centre, [0.0, 0.0, 864.0], atol=1e-9)
+    # a row of holes runs along +u: the plate's x axis is the camera's x axis projected onto the plate
+    z = R[:, 2]
+    x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    np.testing.assert_allclose(R[:, 0], x / np.linalg.norm(x), atol=1e-12)
+
+
+def test_world_frame_puts_table2_centres_at_z10():
+    scene = vb.scaled_scene(vb.SectionVBConfig())
+    T = scene.plate_to_camera
+    truth = vb._truth_vector(scene, vb.table2_holes(scene))
+    for i, (x, y) in enumerate(vb.TABLE2_XY_MM):
+        cam = T.apply(np.array([[x, y, 0.0]]))[0]
+        np.testing.assert_allclose(vb.to_world(cam, T.R, T.t), [x, y, 10.0], atol=1e-9)
+        np.testing.assert_allclose(truth[3 + 6 * i + 3: 3 + 6 * i + 6], [x, y, 10.0])
+    assert vb.table2_holes(scene) == [(0, 0), (0, 5), (1, 0), (1, 5), (2, 0), (4, 0)]
+
+
+def test_bad_reference_angles_and_offsets_fail_typed():
+    with pytest.raises(ExperimentError, match="unit vector"):
+        vb.paper_plate_to_camera((80.0, 80.0, 13.0))
+    with pytest.raises(ExperimentError, match="stage_offsets_mm"):
+        vb.run_section_vb("unused", vb.SectionVBConfig(stage_offsets_mm=(-10.0, 0.0)))
+
+
+def test_mirrored_grid_ids_are_renumbered():
+    # a right-handed front view: col -> +u, row -> -v; ids given mirrored (row -> +v)
+    ms = [SimpleNamespace(hole=(r, c), blob=SimpleNamespace(centroid=(100.0 + 40 * c, 300.0 - 40 * (4 - r))))
+          for r in range(5) for c in range(6)]
+    by_hole, flipped = vb._orient_ids(ms, 5)
+    assert flipped
+    # renumbered right-handed: row 0 at the bottom of the image (v = 300), row 4 at the top
+    assert by_hole[(0, 0)].blob.centroid == (100.0, 300.0) and by_hole[(4, 0)].blob.centroid == (100.0, 140.0)
+    good = [SimpleNamespace(hole=(r, c), blob=SimpleNamespace(centroid=(100.0 + 40 * c, 300.0 - 40 * r)))
+            for r in range(5) for c in range(6)]
+    by_hole, flipped = vb._orient_ids(good, 5)
+    assert not flipped and by_hole[(0, 0)].blob.centroid == (100.0, 300.0)
+
+
+def test_quick_job_writes_tables_figures_and_report(quick_run):
+    out, result = quick_run
+    d = out / "section_vb"
+    for name in ("table1.md", "table1.json", "table1.csv", "table2.md", "table2.json", "table2.csv",
+                 "image_fits.png", "error_vs_tilt.png", "tilt_sweep.csv", "claims.json", "calibration.json"):
+        assert (d / name).is_file() and (d / name).stat().st_size > 0, name
+    report = (out / "report.md").read_text()
+    assert "Section V-B" in report and "section_vb/table1.md" in report and "section_vb/error_vs_tilt.png" in report
+    assert "mitsuba" in report.lower()
+    # frames, calibration and tilt points are cached by content hash for a resumed rerun
+    assert list((d / "frames").iterdir()) and list(d.glob("calibration_*.json")) and list((d / "tilt").glob("*.json"))
+
+
+def test_quick_job_deviations_small_against_truth(quick_run):
+    out, _ = quick_run
+    d = out / "section_vb"
+    t1 = json.loads((d / "table1.json").read_text())
+    t2 = json.loads((d / "table2.json").read_text())
+    truth = np.array(t1["reference_truth_deg"])
+    np.testing.assert_allclose(truth, vb.PAPER_REFERENCE_DEG, atol=5e-3)
+    # the calibrated plate normal against the exact one
+    ref = np.array(t1["reference_calibration"]["estimate_deg"])
+    assert np.all(np.abs(ref - truth) < 0.3), ref - truth
+    dev = np.array(t1["deviation"]["vs_truth_abs_deg"])
+    assert np.all(np.isfinite(dev)) and np.all(dev < 1.0), dev
+    u = np.array(t1["deviation"]["u_deg"])
+    assert np.all(np.isfinite(u)) and np.all(u > 0)
+    for c in t2["circles"]:
+        err = np.array(c["estimate_mm"]) - np.array(c["reference_mm"])
+        assert np.all(np.abs(err[:2]) < 1.5) and abs(err[2]) < 5.0, (c["hole"], err)
+        assert np.all(np.array(c["u_mm"]) > 0)
+    D = np.array(t2["deviation"]["mean_abs_mm"])
+    assert np.all(np.isfinite(D)) and D[0] < 1.0 and D[1] < 1.0 and D[2] < 3.0, D
+
+
+def test_quick_job_calibration_and_tilt_sweep_against_truth(quick_run):
+    out, _ = quick_run
+    d = out / "section_vb"
+    cal = json.loads((d / "calibration.json").read_text())
+    est, tru = cal["estimate"], cal["truth"]
+    assert abs(est["fx"] / tru["fx"] - 1) < 0.01 and abs(est["fy"] / tru["fy"] - 1) < 0.01
+    assert abs(est["cx"] - tru["cx"]) < 3 and abs(est["cy"] - tru["cy"]) < 3
+    assert abs(est["k1"] - tru["k1"]) < 0.05
+    sweep = json.loads((d / "tilt_sweep.json").read_text())["summary"]
+    assert [s["tilt_deg"] for s in sweep] == [25.0, 40.0]
+    for s in sweep:
+        # at 320 x 240 (holes ~14 px in radius) a few two-rim fits keep the wrong branch: the median is the test
+        assert s["n_holes"] >= 20 and s["normal_error_median_deg"] < 2.0 and s["n_gross"] <= s["n_holes"] // 2, s
+        assert abs(s["depth_error_mean_mm"]) < 5.0, s

@@ -1,0 +1,129 @@
+"""The measuring chain on small Mitsuba renders against their exact truth.
+
+Frames: a 2 x 3 plate of the paper's holes (25 mm, 37 mm pitch) at 864 mm,
+20 degrees of tilt, seen at 160 x 120 px with fx = 1000 px (holes ~29 px
+across) and the default k1 = -0.15; ~0.7 s each at 16 spp.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import render
+from estimate import FeatureNotFoundError, ImageError
+from estimate.measure import CameraModel, PlateModel, measure, plate_normal
+
+TILT = 20.0
+
+
+def _scene(thickness_mm, tilt=TILT):
+    s = render.default_scene(tilt_deg=tilt, thickness_mm=thickness_mm).with_plate(rows=2, cols=3)
+    return s.with_tilt(tilt, 864.0).with_camera(width=160, height=120, cx=79.5, cy=59.5, fx=1000.0, fy=1000.0)
+
+
+def _models(s):
+    p = s.plate
+    return (CameraModel(s.camera.K, s.camera.distortion, (s.camera.width, s.camera.height)),
+            PlateModel(p.rows, p.cols, p.pitch_x_mm, p.pitch_y_mm, p.hole_radius_mm, p.thickness_mm))
+
+
+@pytest.fixture(scope="module")
+def thin_frame():
+    return _scene(0.0), render.render(_scene(0.0), spp=16, seed=5)
+
+
+def _distance_to_polyline(points, poly):
+    """Distance (px) of each point to a dense closed polyline (its segments)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    _, idx = cKDTree(a).query(points, k=3)
+    best = np.full(len(points), np.inf)
+    for j in np.concatenate([idx, (idx - 1) % len(a)], axis=1).T:
+        ab = b[j] - a[j]
+        t = np.clip(np.einsum("ij,ij->i", points - a[j], ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+        best = np.minimum(best, np.linalg.norm(points - a[j] - t[:, None] * ab, axis=1))
+    return best
+
+
+def test_holes_get_the_renderers_ids(thin_frame):
+    s, f = thin_frame
+    ms = measure(f.image, *_models(s))
+    assert [m.hole for m in ms] == sorted(h.id for h in f.truth.holes)
+    for m in ms:  # each blob is the hole the renderer calls by that id (pitch ~ 43 px)
+        assert np.linalg.norm(np.asarray(m.blob.centroid) - f.truth.hole(*m.hole).front_boundary_px.mean(0)) < 1.0
+
+
+def test_thin_plate_pose_within_its_noise(thin_frame):
+    s, f = thin_frame
+    ms = measure(f.image, *_models(s))
+    for m in ms:
+        h = f.truth.hole(*m.hole)
+        ang = np.rad2deg(np.arccos(np.clip(m.selected.normal @ h.front.normal, -1, 1)))
+        dz = m.selected.center[2] - h.front.center[2]
+        # sigma_normal_deg is an RMS over two axes (measured 0.17-0.24 deg here):
+        # 4 sigma fails one hole in ~3000. The depth sd (0.4-0.55 mm) leaves out
+        # the common-mode noise of the grey levels, which the bench measures at
+        # about as much again: 6 sigma.
+        assert ang < 4 * m.sigma_normal_deg, (m.hole, ang, m.sigma_normal_deg)
+        assert abs(dz) < 6 * m.sigma_depth_mm, (m.hole, dz, m.sigma_depth_mm)
+    pn = plate_normal(ms)
+    err = np.rad2deg(np.arccos(np.clip(pn.normal @ f.truth.holes[0].front.normal, -1, 1)))
+    assert err < 4 * pn.sigma_deg and pn.sigma_deg < min(m.sigma_normal_deg for m in ms)
+
+
+def test_distortion_compensation_matters(thin_frame):
+    # k1 = -0.15 shrinks the off-axis holes' images: without compensation the
+    # depths are off by more (measured RMS 1.7 mm against 1.1 mm here; 2.5-3
+    # mm against 0.25 mm on the paper's 640 x 480 frames, bench_chain).
+    s, f = thin_frame
+    on = measure(f.image, *_models(s))
+    off = measure(f.image, *_models(s), compensate_distortion=False)
+    z = np.array([f.truth.hole(*m.hole).front.center[2] for m in on])
+    err_on = np.array([m.selected.center[2] for m in on]) - z
+    err_off = np.array([m.selected.center[2] for m in off]) - z
+    assert np.sqrt(np.mean(err_off**2)) > 1.3 * np.sqrt(np.mean(err_on**2))
+
+
+# RMS tolerances (px): 0.02 is the issue's bound, met by the moment detector on
+# a thin plate (measured 0.007). The others are regression guards at their
+# measured values plus ~25 %, NOT the issue's bound: gradient thin 0.020;
+# thick plates (the aperture's corners and the lit wall of the hole)
+# gradient 0.027, moment 0.061.
+@pytest.mark.parametrize("thickness, detector, tol", [(0.0, "moment", 0.02), (0.0, "gradient", 0.025),
+                                                       (6.0, "moment", 0.075), (6.0, "gradient", 0.034)])
+def test_noise_free_edges_on_the_truth_boundary(thickness, detector, tol):
+    # The radiance at 64 spp is the sensor-noise-free image (a box-filtered
+    # area sample; its Monte Carlo coverage noise is ~0.01 px on an edge, see
+    # test_render_frame). Thin: the rim; thick: the visible aperture, on the
+    # points the pose fit used (those whose support clears the corners).
+    s = _scene(thickness)
+    radiance, _ = render.render_radiance(s, spp=64, seed=2)
+    truth = render.frame_truth(s)
+    ms = measure(radiance, *_models(s), detector=detector)
+    d = np.concatenate([
+        _distance_to_polyline(m.edges.xy[m.used], truth.hole(*m.hole).aperture_boundary_px) for m in ms
+    ])
+    assert len(d) > 6 * 40
+    assert np.sqrt(np.mean(d**2)) < tol, np.sqrt(np.mean(d**2))
+
+
+def test_thick_plate_two_rim_pose_beats_one_ellipse():
+    # One ellipse through a 6 mm plate's aperture is wrong by degrees and tens
+    # of mm (issue 4); the two-rim model must bring each hole within 1 deg and
+    # 4 mm (measured: <= 0.9 deg, <= 3 mm with sensor noise at this scale).
+    s = _scene(6.0)
+    f = render.render(s, spp=16, seed=5)
+    for m in measure(f.image, *_models(s), detector="gradient"):
+        h = f.truth.hole(*m.hole)
+        ang = np.rad2deg(np.arccos(np.clip(m.selected.normal @ h.front.normal, -1, 1)))
+        one = min(np.linalg.norm(c.center - h.front.center) for c in m.candidates)
+        assert ang < 1.0 and np.linalg.norm(m.selected.center - h.front.center) < 4.0 < one, (m.hole, ang, one)
+
+
+def test_typed_errors_stay(thin_frame):
+    s, f = thin_frame
+    with pytest.raises(ImageError):
+        measure(np.zeros((120, 160), np.uint8), *_models(s))
+    with pytest.raises(ImageError):
+        measure(np.full((120, 160), 255, np.uint8), *_models(s))
+    with pytest.raises(FeatureNotFoundError, match="x_axis_px"):
+        measure(f.image, *_models(s), x_axis_px=(1.0, 1.0))
