@@ -24,7 +24,8 @@ def _fail(exc: Exception) -> None:
 @app.command()
 def paper(out: Path = typer.Option(Path("out/paper"), "--out", help="output folder"),
           job: Optional[List[str]] = typer.Option(None, "--job", help="run only these jobs (default: all)")) -> None:
-    """Regenerate the paper's results (what `make paper` runs): Section V-A now."""
+    """Regenerate the paper's results (what `make paper` runs): Section V-A (the simulated
+    experiments) and Section V-B (the rendered plate: calibration, Tables I and II, figures)."""
     from .paper import run_paper
     from .section_va import section_va  # noqa: F401  (fail early if the solver is missing)
 

@@ -15,7 +15,7 @@ from experiments.cli import app
 @pytest.fixture(scope="module")
 def paper_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    result = CliRunner().invoke(app, ["paper", "--out", str(out)])
+    result = CliRunner().invoke(app, ["paper", "--out", str(out), "--job", "section_va"])
     assert result.exit_code == 0, result.output
     return out, result.output
 
