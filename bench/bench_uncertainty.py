@@ -36,6 +36,11 @@ IDX = [U.POSE_NAMES.index(p) for p in PARAMS]
 SIGMA = 0.2
 
 
+def _z(summary, truth) -> list[float]:
+    """Standardised errors (estimate - truth) / u per parameter (diagnoses a miss: bias or width)."""
+    return np.round((summary.estimate - truth)[IDX] / summary.std[IDX], 4).tolist()
+
+
 def trial(seed: int, tilt: float) -> dict:
     circle, pts, _ = synthetic_case(seed, tilt, n_points=80, sigma=SIGMA)
     truth = U.pose_vector(circle.center, circle.normal)
@@ -43,6 +48,7 @@ def trial(seed: int, tilt: float) -> dict:
     lin = U.linear(pts, K_SYNTH, 10.0, SIGMA)
     b = int(np.argmax([m.estimate[3:6] @ circle.normal for m in lin.modes]))
     out["linear"] = lin.modes[b].contains(truth)[IDX].tolist()
+    out["z_linear"] = _z(lin.modes[b], truth)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always", U.ConvergenceWarning)
         mc = U.monte_carlo(pts, K_SYNTH, 10.0, SIGMA, ndig=1, batch_size=1000, max_trials=20_000, seed=seed)
@@ -51,10 +57,12 @@ def trial(seed: int, tilt: float) -> dict:
         out["posterior_cpu_s"] = time.process_time() - t0
         out["warnings"] = [str(x.message)[:200] for x in w]
     out["monte_carlo"] = mc.modes[b].contains(truth)[IDX].tolist()
+    out["z_monte_carlo"] = _z(mc.modes[b], truth)
     out["mc_trials"] = mc.n_trials
     out["mc_validated"] = bool(np.all(mc.validation[b].validated[IDX]))
     mode = post.nearest(circle.normal)
     out["posterior"] = mode.summary.contains(truth)[IDX].tolist()
+    out["z_posterior"] = _z(mode.summary, truth)
     out["posterior_wall_s"] = post.seconds
     out["merged"] = post.merged
     out["converged"] = all(m.convergence.converged for m in post.modes)

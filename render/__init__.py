@@ -14,20 +14,9 @@ from ._mesh import PlateMesh, build_plate_mesh, polygon_sides_for
 from .emva import CCD_1990, CMOS_MODERN, SENSOR_PRESETS, SensorModel, apply_sensor, sensor_preset
 from .frame import Frame
 from .renderer import render, render_from_sidecar, render_radiance, render_to_dir, tile_rows
-from .scene import (
-    CameraSpec,
-    LightSpec,
-    PlateSpec,
-    Pose,
-    Scene,
-    SphereSpec,
-    default_scene,
-    load_scene,
-    look_at_plate,
-    save_scene,
-    scene_from_dict,
-    validate_scene,
-)
+from .scene import CameraSpec, LightSpec, PlateSpec, Pose, Scene, SphereSpec, default_scene, look_at_plate
+from .scene_io import load_scene, save_scene, scene_from_dict
+from ._scene_validation import validate_scene
 from .truth import FrameTruth, HoleTruth, SphereTruth, frame_truth
 
 #: The sensor model parameters of a scene (alias: the scene's ``sensor`` field).

@@ -19,7 +19,8 @@ import cv2
 import numpy as np
 
 from ._errors import FrameIOError
-from .scene import Scene, scene_from_dict
+from .scene import Scene
+from .scene_io import scene_from_dict
 from .truth import FrameTruth
 
 SIDECAR = "truth.json"

@@ -24,7 +24,8 @@ from ._mesh import build_plate_mesh, polygon_sides_for
 from ._mitsuba_scene import plate_mesh_objects, scene_dict, sensor_dict
 from .emva import apply_sensor
 from .frame import SIDECAR, Frame
-from .scene import Scene, default_scene, load_scene, scene_from_dict
+from .scene import Scene, default_scene
+from .scene_io import load_scene, scene_from_dict
 from .truth import frame_truth, polygon_error_px
 
 #: Samples per band; ~2^23 keeps a band's wavefront well under 2 GiB.

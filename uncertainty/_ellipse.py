@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from estimate import EstimateError
+from estimate.fit_algebraic import fit_algebraic
+
 from ._errors import SolverError
 
 #: Newton iterations of the foot-point solve. Started at the point's
@@ -113,34 +116,15 @@ def distance_jacobian(points: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np
 
 
 def algebraic_fit(points: np.ndarray) -> np.ndarray:
-    """Direct least-squares ellipse (Fitzgibbon, Pilu & Fisher 1999, in the
-    numerically stable form of Halir & Flusser 1998) on centred, scaled
-    points; shape parameters (5,). The start of :func:`geometric_fit`."""
-    m = points.mean(axis=0)
-    k = np.sqrt(2.0) / np.sqrt(((points - m) ** 2).sum(axis=1).mean())
-    x, y = ((points - m) * k).T
-    D1 = np.column_stack([x * x, x * y, y * y])
-    D2 = np.column_stack([x, y, np.ones_like(x)])
-    S1, S2, S3 = D1.T @ D1, D1.T @ D2, D2.T @ D2
+    """Shape parameters (5,) of the direct least-squares ellipse of one point
+    set: ``estimate.fit_algebraic`` (Fitzgibbon, Pilu & Fisher 1999 in Halir &
+    Flusser's 1998 form, on Hartley-normalised points), the start of
+    :func:`geometric_fit`. Its failures become :class:`SolverError`."""
     try:
-        T = -np.linalg.solve(S3, S2.T)
-    except np.linalg.LinAlgError as exc:
-        raise SolverError("edge points are degenerate (collinear or coincident): no ellipse fits") from exc
-    M = S1 + S2 @ T
-    M = np.array([M[2] / 2, -M[1], M[0] / 2])
-    w, V = np.linalg.eig(M)
-    V = np.real(V)
-    cond = 4 * V[0] * V[2] - V[1] ** 2
-    ok = np.flatnonzero(cond > 0)
-    if len(ok) == 0:
-        raise SolverError("the direct ellipse fit found no ellipse through the edge points")
-    a1 = V[:, ok[0]]
-    A_, B_, C_ = a1
-    D_, E_, F_ = T @ a1
-    # back to pixel coordinates: x' = k (x - m)
-    Qn = np.array([[A_, B_ / 2, D_ / 2], [B_ / 2, C_, E_ / 2], [D_ / 2, E_ / 2, F_]])
-    Hs = np.array([[k, 0, -k * m[0]], [0, k, -k * m[1]], [0, 0, 1.0]])
-    e, valid = conic_to_shape(Hs.T @ Qn @ Hs)
+        conic = fit_algebraic(points)
+    except EstimateError as exc:
+        raise SolverError(f"no ellipse fits the edge points: {exc}") from exc
+    e, valid = conic_to_shape(conic.matrix)
     if not valid:
         raise SolverError("the direct ellipse fit returned a non-ellipse")
     return e
