@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import calib  # noqa: E402
 from calib._rotation import rodrigues, rotation_angle_deg  # noqa: E402
-from calib.synthetic import default_camera, random_poses, synthetic_views  # noqa: E402
+from calib.synthetic import SyntheticCamera, default_camera, random_poses, synthetic_views  # noqa: E402
 
 PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2")
 METHODS = ("opencv", "centres", "conics")
@@ -99,7 +99,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer views, points and draws (a smoke run)")
     ap.add_argument("--draws", type=int, default=None)
+    ap.add_argument("--rendered", action="store_true", help="the rendered-image mode")
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes of the rendered mode")
     args = ap.parse_args()
+    if args.rendered:
+        from _calib_renders import main_rendered
+
+        main_rendered(args.draws or (4 if args.quick else 50), args.jobs)
+        return
     n_views, ppr, draws = (6, 90, 6) if args.quick else (10, 180, 50)
     draws = args.draws or draws
     results = {"mode": "synthetic-edges", "quick": args.quick, "camera": {"K": default_camera().K.tolist(), "dist": default_camera().dist.tolist()}, "plates": []}

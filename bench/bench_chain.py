@@ -83,6 +83,7 @@ def evaluate(frame, scene, config):
     image = frame.radiance if config["noise_free"] else frame.image
     t0 = time.perf_counter()
     rows = []
+    n_reassigned = n_rejected = 0
     if config["detector"] == "opencv":
         for centre, circ in opencv_baseline(image, K, dist, p.hole_radius_mm):
             h = _match_truth(truth, centre)
@@ -92,8 +93,12 @@ def evaluate(frame, scene, config):
         failures = []
         ms = measure(image, cam, plate, detector=config["detector"],
                      compensate_distortion=config["compensate"], failures=failures)
+        n_reassigned = sum(m.branch_note is not None for m in ms)
+        n_rejected = sum(m.rejected is not None for m in ms)
         for m in ms:
-            if m.selected is None:
+            # A rejected hole (its normal disagrees with the plate's even on the
+            # plate's branch) is counted, not scored: the chain says not to use it.
+            if m.selected is None or m.rejected is not None:
                 continue
             rows.append((truth.hole(*m.hole), m.selected, m.sigma_normal_deg, m.sigma_depth_mm))
         pn = plate_normal(ms)
@@ -104,7 +109,7 @@ def evaluate(frame, scene, config):
     crb_n = np.array([r[2] for r in rows])
     crb_z = np.array([r[3] for r in rows])
     out = {
-        "n_holes": len(rows), "seconds": elapsed,
+        "n_holes": len(rows), "n_reassigned": n_reassigned, "n_rejected": n_rejected, "seconds": elapsed,
         "normal_deg_median": float(np.median(ang)), "normal_deg_rms": float(np.sqrt(np.mean(ang**2))),
         "center_mm_median": float(np.median(cen)), "depth_mm_median": float(np.median(np.abs(dz))),
         "depth_mm_rms": float(np.sqrt(np.mean(dz**2))), "depth_mm_mean": float(np.mean(dz)),
@@ -136,7 +141,7 @@ def floors(results):
         ok_crb = all(r["ratio_normal"] <= 1.5 and r["ratio_depth"] <= 1.5 for r in rs)
         paper = [r for r in rs if r["tilt_deg"] <= 30]
         ok_paper = all(r["normal_deg_median"] <= 0.1 and r["depth_mm_median"] <= 0.3 for r in paper)
-        ok_plate = all(r["plate_normal_deg"] < r["normal_deg_median"] for r in paper)
+        ok_plate = all(r.get("plate_normal_deg", np.inf) < r["normal_deg_median"] for r in paper)
         out[det] = {"rms_within_1.5_crb": ok_crb, "paper_medians": ok_paper, "plate_normal_better": ok_plate}
     return out
 
@@ -145,13 +150,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="tilts 10/30/60, 16 spp, one seed")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "bench_chain.json"))
+    ap.add_argument("--spp", type=int, default=None, help="samples per pixel (default 16 quick, 64 full)")
+    ap.add_argument("--tilts", type=float, nargs="+", default=None, help="tilts (deg)")
+    ap.add_argument("--thickness", type=float, nargs="+", default=[0.0, 6.0], help="plate thicknesses (mm)")
     args = ap.parse_args(argv)
-    tilts = (10.0, 30.0, 60.0) if args.quick else (10.0, 20.0, 30.0, 45.0, 60.0)
-    spp = 16 if args.quick else 64
+    tilts = args.tilts or ((10.0, 30.0, 60.0) if args.quick else (10.0, 20.0, 30.0, 45.0, 60.0))
+    spp = args.spp or (16 if args.quick else 64)
     results = []
     print(f"{'t mm':>4} {'tilt':>4} {'config':<20} {'n':>2} {'nrm med':>8} {'nrm rms':>8} {'crb':>7} {'ratio':>5} "
-          f"{'dz med':>7} {'dz mean':>7} {'dz rms':>7} {'crb':>6} {'ratio':>5} {'plate':>6} {'s':>5}")
-    for thickness in (0.0, 6.0):
+          f"{'dz med':>7} {'dz mean':>7} {'dz rms':>7} {'crb':>6} {'ratio':>5} {'plate':>6} {'s':>5} {'ra':>2} {'rj':>2}")
+    for thickness in args.thickness:
         for tilt in tilts:
             scene = render.default_scene(tilt_deg=tilt, thickness_mm=thickness)
             frame = render.render(scene, spp=spp, seed=1)
@@ -169,7 +177,7 @@ def main(argv=None):
                       f"{r['normal_deg_rms']:8.3f} {r['crb_normal_deg_rms']:7.3f} {r['ratio_normal']:5.2f} "
                       f"{r['depth_mm_median']:7.3f} {r['depth_mm_mean']:7.3f} {r['depth_mm_rms']:7.3f} "
                       f"{r['crb_depth_mm_rms']:6.3f} {r['ratio_depth']:5.2f} {r.get('plate_normal_deg', np.nan):6.3f} "
-                      f"{r['seconds']:5.1f}", flush=True)
+                      f"{r['seconds']:5.1f} {r['n_reassigned']:2d} {r['n_rejected']:2d}", flush=True)
     ok = floors([r for r in results if "error" not in r])
     print("floors:", json.dumps(ok))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

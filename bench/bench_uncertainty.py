@@ -9,7 +9,15 @@ edge noise sigma = 0.2 px per coordinate (known). The branch scored is the one
 nearest the truth (as a coplanar set or second view would pick). Monte Carlo:
 JCGM 101 7.9 with ndig = 1 and batches of 1000 (below 7.9.4's 10^4, for time).
 
-    .venv/bin/python bench/bench_uncertainty.py [--quick]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_uncertainty.py [--quick]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_uncertainty.py --prior-check
+
+The first (about 25 min on a loaded 2-core machine) writes everything; the
+second reruns the posterior on the 1-5 deg trials and adds, beside the
+isotropic prior's coverage, that of the prior matched to the trials'
+distribution (importance reweighting, :func:`prior_check`): the diagnostic of
+whether a shortfall near face-on is the prior's. Each trial row also keeps the
+standardised errors ``z = (estimate - truth) / u`` of every method.
 
 Writes bench/results/bench_uncertainty.json and prints a table.
 """
@@ -83,13 +91,70 @@ def summarise(rows: list[dict]) -> dict:
     return res
 
 
+def _weighted_contains(values: np.ndarray, w: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Whether ``truth`` (P,) lies in the weighted equal-tailed 95 % interval of samples (M, P)."""
+    out = np.empty(values.shape[1], dtype=bool)
+    for j in range(values.shape[1]):
+        order = np.argsort(values[:, j])
+        cdf = np.cumsum(w[order]) / w.sum()
+        lo, hi = values[order, j][np.searchsorted(cdf, [0.025, 0.975])]
+        out[j] = lo <= truth[j] <= hi
+    return out
+
+
+def prior_check(tilts: np.ndarray, seed0: int, tilt_range_deg=(1.0, 5.0)) -> dict:
+    """Near face-on the tilt enters the conic quadratically, the likelihood alone
+    hardly bounds it, and the prior shapes the credible intervals. The posterior's
+    isotropic prior is flat in the tangent plane of the normal; the trials draw
+    the tilt uniformly in ``tilt_range_deg`` (a density proportional to
+    1 / sin(tilt) per unit area on the sphere, zero outside). Importance
+    reweighting the posterior samples by that ratio gives the posterior under
+    the prior the truths were drawn from, whose intervals must cover at the
+    nominal rate (simulation-based calibration, Talts et al. 2018) if the
+    likelihood and the sampler are right."""
+    lo, hi = np.deg2rad(tilt_range_deg)
+    iso, matched, ess = [], [], []
+    for i, t in enumerate(tilts):
+        circle, pts, _ = synthetic_case(seed0 + i, float(t), n_points=80, sigma=SIGMA)
+        truth = U.pose_vector(circle.center, circle.normal)[IDX]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", U.ConvergenceWarning)
+            mode = U.posterior(pts, K_SYNTH, 10.0, SIGMA, seed=seed0 + i).nearest(circle.normal)
+        s = mode.samples
+        tl = U.tilt(s[:, 3:6], s[:, 0:3])
+        w = np.where((tl >= lo) & (tl <= hi), 1.0 / np.sin(tl), 0.0)
+        iso.append(_weighted_contains(s[:, IDX], np.ones(len(s)), truth))
+        matched.append(_weighted_contains(s[:, IDX], w, truth))
+        ess.append(w.sum() ** 2 / np.sum(w * w))
+    return {"n": len(tilts), "isotropic_prior": dict(zip(PARAMS, np.round(np.mean(iso, axis=0), 4).tolist())),
+            "matched_prior": dict(zip(PARAMS, np.round(np.mean(matched, axis=0), 4).tolist())),
+            "reweighted_ess_median": float(np.median(ess))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="20 + 10 trials instead of 200 + 100")
+    ap.add_argument("--prior-check", action="store_true",
+                    help="only the posterior on the 1-5 deg trials, isotropic vs trial-matched prior "
+                         "(adds 'prior_check' to the results file)")
+    ap.add_argument("--replicate", type=int, default=0,
+                    help="with --prior-check: an independent set of trials (other tilts and seeds)")
     args = ap.parse_args()
     n_hi, n_lo = (20, 10) if args.quick else (200, 100)
-    rng = np.random.default_rng(2024)
+    rng = np.random.default_rng(2024 + args.replicate)
     ranges = {"5-70 deg": rng.uniform(5, 70, n_hi), "1-5 deg": rng.uniform(1, 5, n_lo)}
+    if args.prior_check:
+        out = ROOT / "bench" / "results" / "bench_uncertainty.json"
+        res = prior_check(ranges["1-5 deg"], 1000 + 100_000 * args.replicate)
+        data = json.loads(out.read_text()) if out.exists() else {}
+        key = "prior_check_1-5 deg" + (f"_replicate_{args.replicate}" if args.replicate else "")
+        data.setdefault("summary", {})[key] = res
+        out.write_text(json.dumps(data, indent=1))
+        print(f"1-5 deg posterior coverage, n = {res['n']} (reweighted ESS median {res['reweighted_ess_median']:.0f})")
+        print(f"{'prior':<12}" + "".join(f"{p:>8}" for p in PARAMS))
+        for k in ("isotropic_prior", "matched_prior"):
+            print(f"{k[:-6]:<12}" + "".join(f"{res[k][p]:>8.3f}" for p in PARAMS))
+        return
     report, all_rows = {"quick": args.quick, "sigma_px": SIGMA, "n_points": 80}, {}
     t0 = time.time()
     for k, (name, tilts) in enumerate(ranges.items()):

@@ -41,7 +41,8 @@ import scipy.sparse
 
 import estimate
 
-from ._distortion import distortion_jacobian, solve2x2, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+from estimate.distortion import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+
 from ._errors import CalibDidNotConvergeError
 from ._rotation import rodrigues
 from .model import CameraModel
@@ -108,7 +109,9 @@ class BundleProblem:
         """Weighted residuals (M,): signed distances divided by each point's sigma."""
         try:
             return self.signed_distances_px(x) / self.data.point_sigma
-        except estimate.DegenerateConicError:
+        except (estimate.DegenerateConicError, estimate.InvalidInputError):
+            # a trial step that makes a rim's image degenerate, or a distortion
+            # that folds over inside the image (no unique undistortion)
             return np.full(len(self.data.points), _PENALTY)
 
     def jacobian(self, x: np.ndarray, f0: np.ndarray | None = None) -> np.ndarray:
@@ -162,8 +165,14 @@ def _distortion_metric(xy_u: np.ndarray, normal: np.ndarray, K: np.ndarray, dist
         return np.ones(len(xy_u))
     A = K[:2, :2]
     Jpix = A @ distortion_jacobian(xy_u, dist) @ np.linalg.inv(A)
-    w = solve2x2(np.swapaxes(Jpix, 1, 2), normal)
+    w = _solve2x2(np.swapaxes(Jpix, 1, 2), normal)
     return np.linalg.norm(w, axis=1)
+
+
+def _solve2x2(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solutions (N, 2) of the 2x2 systems ``J x = b`` (Cramer's rule, vectorised)."""
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    return np.column_stack([J[:, 1, 1] * b[:, 0] - J[:, 0, 1] * b[:, 1], J[:, 0, 0] * b[:, 1] - J[:, 1, 0] * b[:, 0]]) / det[:, None]
 
 
 @dataclass

@@ -142,7 +142,7 @@ def _bundle(data: ViewData, cam: CameraModel, init: InitialCalibration, T: float
     problem = BundleProblem(data, cam, T)
     result = refine(problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs), max_nfev=max_nfev)
     names = list(cam.camera_names) + _pose_names(data.n_groups)
-    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names)
+    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data.point_per_independent)
     K, dist, rv, tv = problem.unpack(result.x)
     vr, vt = _view_poses(data, rv, tv)
     d_px = problem.signed_distances_px(result.x)

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._aperture import aperture_edge_points
-from ._distortion import distort_pixels
+from estimate.distortion import distort_pixels
+
 from ._rotation import rodrigues
 from .initial import InitialCalibration, _from_opencv, conic_center, ellipse_centres, fit_ellipse_direct
 from .model import CameraModel
+from .synthetic import aperture_edge_points
 from .views import ViewData
 
 

@@ -4,8 +4,13 @@ First-order (Gauss-Newton) covariance at the optimum: ``Sigma = s^2 (J^T J)^-1``
 with J the Jacobian of the weighted residuals and ``s^2 = |r|^2 / (m - n)`` the
 residual variance (m residuals, n parameters), i.e. the per-point sigmas are
 trusted up to one common scale estimated from the fit (Hartley & Zisserman
-2003, Sec. 5.2; Zhang 2000, Sec. 3.4 for its use in calibration). It leaves
-out: correlated or non-Gaussian edge noise, errors of the plate's geometry
+2003, Sec. 5.2; Zhang 2000, Sec. 3.4 for its use in calibration). Subpixel
+edge points are not independent: a moment window spans several neighbouring
+points, so with ``k`` points per independent one each point carries ``1/k`` of
+the information a lone point would: ``Sigma = s^2 (J^T diag(1/k) J)^-1``
+(``s^2`` still from the residuals, which estimate the per-point variance
+either way; the sandwich form for correlation of ``k`` neighbours, to first
+order). It leaves out: correlated or non-Gaussian edge noise, errors of the plate's geometry
 (pitch, radius, thickness), and model error (e.g. distortion terms not in the
 model); ``bench/bench_calib.py`` checks it against repeated noise draws.
 """
@@ -22,12 +27,23 @@ from ._errors import DegenerateViewsError
 RCOND_MIN = 1e-14
 
 
-def parameter_covariance(jacobian: "scipy.sparse.spmatrix | np.ndarray", residuals: np.ndarray, names: list[str]) -> tuple[np.ndarray, float]:
+def parameter_covariance(
+    jacobian: "scipy.sparse.spmatrix | np.ndarray",
+    residuals: np.ndarray,
+    names: list[str],
+    points_per_independent: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     """``(Sigma, s2)``: the covariance (n, n) of the parameters and the residual
-    variance. Raises :class:`DegenerateViewsError` naming the worst-determined
-    parameter when ``J^T J`` is (numerically) singular."""
+    variance; ``points_per_independent`` (m,) the correlation factor k of each
+    residual (module docstring; default 1). Raises :class:`DegenerateViewsError`
+    naming the worst-determined parameter when ``J^T J`` is (numerically) singular."""
     J = jacobian
-    JTJ = (J.T @ J).toarray() if scipy.sparse.issparse(J) else J.T @ J
+    if points_per_independent is not None:
+        w = 1.0 / np.sqrt(np.asarray(points_per_independent, dtype=np.float64))
+        Jw = J.multiply(w[:, None]).tocsr() if scipy.sparse.issparse(J) else J * w[:, None]
+    else:
+        Jw = J
+    JTJ = (Jw.T @ Jw).toarray() if scipy.sparse.issparse(J) else Jw.T @ Jw
     m, n = J.shape
     if m <= n:
         raise DegenerateViewsError(f"{m} residuals for {n} parameters: the calibration is not determined")

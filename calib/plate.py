@@ -27,13 +27,14 @@ class Plate:
     ``thickness_mm`` thick (0: a thin plate, the front rim only).
 
     The default is the paper's plate (Section V-B-2): 6 x 5 holes of 25 mm
-    diameter in a 6 mm plate; the pitch (45 mm) is ours, the paper gives none.
+    diameter in a 6 mm plate at 37 mm pitch (Table II: columns at
+    x = 0..185 mm, rows at y = 0..148 mm), as ``render.default_scene``.
     """
 
     rows: int = 5
     cols: int = 6
-    pitch_x_mm: float = 45.0
-    pitch_y_mm: float = 45.0
+    pitch_x_mm: float = 37.0
+    pitch_y_mm: float = 37.0
     hole_radius_mm: float = 12.5
     thickness_mm: float = 6.0
 

@@ -1,8 +1,9 @@
 """Synthetic calibration views with exact ground truth (geometry only, no rendering).
 
 Each view's edge points are the exactly projected, then distorted, boundary of
-every hole's visible aperture (``_aperture.py``: the front rim for a thin
-plate; arcs of both rims for a thick one), plus isotropic Gaussian noise of
+every hole's visible aperture (:func:`aperture_edge_points`, the measuring
+chain's ``estimate.visible_aperture``: the front rim for a thin plate; arcs of
+both rims for a thick one), plus isotropic Gaussian noise of
 ``sigma_px`` per coordinate (its component along the edge normal, the one a
 distance sees, has the same sigma). Poses: the plate faces the camera, tilted
 by an angle drawn in ``tilt_deg`` about a random axis in its plane, turned in
@@ -17,11 +18,31 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._aperture import aperture_edge_points
-from ._distortion import distort_pixels
+import estimate
+from estimate.distortion import distort_pixels
+
 from ._rotation import rodrigues
 from .plate import Plate
 from .views import View
+
+
+def aperture_edge_points(
+    K: np.ndarray, dist: np.ndarray, C: np.ndarray, N: np.ndarray, radius: float, thickness_mm: float, n: int = 180
+) -> list[np.ndarray]:
+    """Edge points (distorted px) of each hole's visible aperture.
+
+    ``C`` (H, 3) are the front-rim centres and ``N`` (H, 3) the unit plate
+    normals (towards the camera), camera frame, mm; ``n`` points per hole,
+    evenly spaced in arc length over the aperture's boundary
+    (``estimate.visible_aperture``, exact in the pinhole image), then
+    distorted (Brown-Conrady maps the pinhole aperture onto the real one).
+    """
+    out = []
+    for c, nrm in zip(C, N):
+        boundary = estimate.visible_aperture(estimate.Circle(c, nrm, radius), thickness_mm, K, n)
+        out.append(boundary.points)
+    flat = distort_pixels(np.concatenate(out), K, dist)
+    return np.split(flat, np.cumsum([len(p) for p in out])[:-1])
 
 
 @dataclass

@@ -30,9 +30,13 @@ MIN_HOLES_PER_VIEW = 4
 class View:
     """One image of the plate: ``holes`` maps (row, col) to edge points (N, 2)
     in distorted pixels; ``sigmas`` optionally maps the same keys to per-point
-    (or per-hole scalar) standard deviations in pixels; ``image_size`` is
-    (width, height) in pixels; ``pose_group`` and ``stage_offset_mm`` describe a
-    translation-stage set-up (module docstring)."""
+    (or per-hole scalar) standard deviations in pixels; ``points_per_independent``
+    optionally maps them to the number of edge points per statistically
+    independent one (neighbouring subpixel edge points share pixels:
+    ``estimate.EdgePoints.points_per_independent``; 1 for independent noise),
+    which the covariance multiplies the hole's information by the inverse of;
+    ``image_size`` is (width, height) in pixels; ``pose_group`` and
+    ``stage_offset_mm`` describe a translation-stage set-up (module docstring)."""
 
     holes: Mapping[tuple[int, int], np.ndarray]
     image_size: tuple[int, int]
@@ -40,6 +44,7 @@ class View:
     pose_group: Hashable | None = None
     stage_offset_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     name: str = ""
+    points_per_independent: Mapping[tuple[int, int], float] | None = None
 
 
 @dataclass
@@ -57,6 +62,7 @@ class ViewData:
     points: np.ndarray  # (M, 2) distorted px
     point_hole: np.ndarray  # (M,)
     point_sigma: np.ndarray  # (M,)
+    point_per_independent: np.ndarray  # (M,), >= 1
     view_group: np.ndarray  # (V,)
     offsets: np.ndarray  # (V, 3)
     hole_slices: list[slice] = field(default_factory=list)  # per hole, into points
@@ -122,6 +128,15 @@ def _sigmas(view: View, lab, n: int, i: int) -> np.ndarray:
     return s
 
 
+def _per_independent(view: View, lab, i: int) -> float:
+    if view.points_per_independent is None or lab not in view.points_per_independent:
+        return 1.0
+    k = float(view.points_per_independent[lab])
+    if not np.isfinite(k) or k < 1:
+        raise InvalidCalibInputError(f"view {i}, hole {lab}: points_per_independent must be finite and >= 1, got {k}")
+    return k
+
+
 def flatten_views(views, plate: Plate) -> ViewData:
     """Check the views and flatten them into :class:`ViewData`.
 
@@ -136,7 +151,7 @@ def flatten_views(views, plate: Plate) -> ViewData:
         raise ImageSizeMismatchError(f"views have different image sizes {sorted(set(sizes))}; one camera has one size")
     groups: dict = {}
     view_group, offsets, names, labels = [], [], [], []
-    hole_view, hole_xyz, pts, pt_hole, pt_sig, slices = [], [], [], [], [], []
+    hole_view, hole_xyz, pts, pt_hole, pt_sig, pt_k, slices = [], [], [], [], [], [], []
     m = 0
     for i, view in enumerate(views):
         key = ("__view__", i) if view.pose_group is None else ("group", view.pose_group)
@@ -153,6 +168,7 @@ def flatten_views(views, plate: Plate) -> ViewData:
             hole_xyz.append(plate.hole_centers([lab])[0] + off)
             pts.append(p)
             pt_sig.append(_sigmas(view, lab, len(p), i))
+            pt_k.append(np.full(len(p), _per_independent(view, lab, i)))
             pt_hole.append(np.full(len(p), len(hole_view) - 1))
             slices.append(slice(m, m + len(p)))
             m += len(p)
@@ -171,6 +187,7 @@ def flatten_views(views, plate: Plate) -> ViewData:
         points=np.concatenate(pts),
         point_hole=np.concatenate(pt_hole),
         point_sigma=np.concatenate(pt_sig),
+        point_per_independent=np.concatenate(pt_k),
         view_group=np.asarray(view_group),
         offsets=np.asarray(offsets),
         hole_slices=slices,

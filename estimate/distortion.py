@@ -84,6 +84,26 @@ def distort_normalized(xy, coeffs) -> np.ndarray:
     return _distort_with_jacobian(p, _coefficients(coeffs), jacobian=False)[0]
 
 
+def distortion_jacobian(xy, coeffs) -> np.ndarray:
+    """Jacobians of the Brown-Conrady model at undistorted normalised points.
+
+    Parameters
+    ----------
+    xy : array_like, shape (N, 2)
+        Pinhole normalised camera coordinates.
+    coeffs : sequence of float
+        ``(k1, k2, p1, p2, k3)``.
+
+    Returns
+    -------
+    ndarray, shape (N, 2, 2)
+        ``d(x_d, y_d) / d(x, y)`` of :func:`distort_normalized` (analytic).
+        In pixels the Jacobian is ``A J A^-1`` with ``A = K[:2, :2]``.
+    """
+    p = as_finite_array(xy, "xy", (None, 2))
+    return _distort_with_jacobian(p, _coefficients(coeffs), jacobian=True)[1]
+
+
 def undistort_normalized(xy_distorted, coeffs) -> np.ndarray:
     """Invert the Brown-Conrady model: distorted -> pinhole normalised points.
 
@@ -189,6 +209,17 @@ def _normalized_to_pixels(xy: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.stack([u, v], -1)
 
 
+def pixels_to_normalized(uv, K) -> np.ndarray:
+    """Normalised camera coordinates (N, 2) of pixels (N, 2): ``K^-1 [u v 1]^T``
+    (skew allowed); no distortion is applied or removed."""
+    return _pixels_to_normalized(as_finite_array(uv, "uv", (None, 2)), as_intrinsics(K))
+
+
+def normalized_to_pixels(xy, K) -> np.ndarray:
+    """Pixels (N, 2) of normalised camera coordinates (N, 2): ``K [x y 1]^T``."""
+    return _normalized_to_pixels(as_finite_array(xy, "xy", (None, 2)), as_intrinsics(K))
+
+
 def distort_pixels(uv, K, coeffs) -> np.ndarray:
     """Map pinhole pixel positions (N, 2) to where the lens puts them (pixels).
 
@@ -213,6 +244,9 @@ def undistort_pixels(uv, K, coeffs) -> np.ndarray:
 
 __all__ = [
     "distort_normalized",
+    "distortion_jacobian",
+    "pixels_to_normalized",
+    "normalized_to_pixels",
     "undistort_normalized",
     "distort_pixels",
     "undistort_pixels",

@@ -168,6 +168,58 @@ def ellipse_local_geometry(conic: Conic, points: np.ndarray, iterations: int = 6
     return LocalGeometry(foot, normals, radius)
 
 
+class RimPair(NamedTuple):
+    """The images of a through-hole's front and back rims, in the image as
+    given (distorted pixels): the visible aperture is the intersection of
+    their interiors (:mod:`estimate.aperture`). Given to a detector instead of
+    its refitted coarse ellipse, they supply the true local normal and
+    curvature of each arc: one ellipse through the whole aperture, which is
+    not an ellipse, is more curved than either rim near the corners and less
+    near the ends of the minor axis, and biases the detectors' curvature
+    models there (by about ``(1/rho_model - 1/rho) h^2 / 6`` px for a moment
+    window of half-width h)."""
+
+    front: Conic
+    back: Conic
+
+
+def aperture_local_geometry(rims: RimPair, points: np.ndarray) -> tuple[LocalGeometry, np.ndarray, np.ndarray]:
+    """Local geometry of the aperture boundary nearest to each point.
+
+    The aperture is ``{F_front <= 0} & {F_back <= 0}``, so its signed distance
+    is the larger of the two rims' signed distances; each point takes the
+    foot, normal and radius of curvature of the rim attaining it.
+
+    Returns
+    -------
+    geometry : LocalGeometry
+    signed_distance : (N,) array
+        Distance (px, > 0 outside) to the attaining rim along its normal.
+    labels : (N,) int array
+        0 for the front rim, 1 for the back rim.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    geos = [ellipse_local_geometry(c, pts) for c in rims]
+    d = np.stack([np.sum((pts - g.foot) * g.normals, axis=1) for g in geos])
+    lab = np.argmax(d, axis=0)
+    pick = lab.astype(bool)[:, None]
+    geo = LocalGeometry(
+        np.where(pick, geos[1].foot, geos[0].foot),
+        np.where(pick, geos[1].normals, geos[0].normals),
+        np.where(lab == 1, geos[1].radius, geos[0].radius),
+    )
+    return geo, d[lab, np.arange(len(pts))], lab
+
+
+def aperture_boundary_pixels(rims: RimPair, shape: tuple[int, int], margin: int) -> np.ndarray:
+    """Distinct pixel centres (M, 2) nearest to the aperture's boundary: the
+    pixels nearest either rim whose distance to the aperture is under 0.75 px
+    (a pixel's half-diagonal, so the boundary's pixels all stay)."""
+    pix = np.unique(np.concatenate([boundary_pixels(c, shape, margin) for c in rims]), axis=0)
+    _, d, _ = aperture_local_geometry(rims, pix.astype(np.float64))
+    return pix[np.abs(d) <= 0.75]
+
+
 def boundary_pixels(conic: Conic, shape: tuple[int, int], margin: int) -> np.ndarray:
     """Distinct pixel centres (M, 2), in ``(u, v)``, nearest to the ellipse,
     keeping those at least ``margin`` pixels inside the image; about one per
@@ -273,4 +325,4 @@ def subpixel_edges(image, boundary, method: str = "moment", **options) -> EdgePo
     raise InvalidInputError(f"method must be one of {METHODS}, got {method!r}")
 
 
-__all__ = ["EdgePoints", "subpixel_edges", "MIN_EDGE_POINTS"]
+__all__ = ["EdgePoints", "RimPair", "subpixel_edges", "MIN_EDGE_POINTS"]

@@ -43,6 +43,8 @@ from scipy import ndimage
 from ._errors import InvalidInputError
 from .edges import (
     EdgePoints,
+    RimPair,
+    aperture_local_geometry,
     as_image,
     blob_levels,
     check_count,
@@ -144,6 +146,7 @@ def gradient_edges(
     correct_curvature: bool = True,
     band_px: int = 2,
     passes: int = 2,
+    rims: RimPair | None = None,
 ) -> EdgePoints:
     """Devernay subpixel edges of Gaussian-smoothed gradient maxima.
 
@@ -162,6 +165,10 @@ def gradient_edges(
     passes : int
         Passes; each after the first searches along an ellipse fitted to the
         previous pass's points.
+    rims : RimPair, optional
+        The images of a through-hole's two rims: the curvature correction then
+        takes each point's radius of curvature from the rim it lies on rather
+        than from an ellipse through the whole (non-elliptic) aperture.
 
     Returns
     -------
@@ -193,7 +200,12 @@ def gradient_edges(
     shift = np.zeros(len(xy))
     profile_sigma = float(np.sqrt(np.median(s2)))
     if correct_curvature:
-        rho = ellipse_local_geometry(conic, xy).radius
+        if rims is None:
+            rho = ellipse_local_geometry(conic, xy).radius
+        elif isinstance(rims, RimPair):
+            rho = aperture_local_geometry(rims, xy)[0].radius
+        else:
+            raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
         shift = float(np.median(s2)) / (2 * rho)
         xy = xy + shift[:, None] * normals
     arc = np.sum(np.linalg.norm(np.diff(conic.boundary_points(721), axis=0), axis=1))

@@ -49,6 +49,9 @@ from scipy import special
 from ._errors import InvalidInputError
 from .edges import (
     EdgePoints,
+    RimPair,
+    aperture_boundary_pixels,
+    aperture_local_geometry,
     as_image,
     blob_levels,
     boundary_pixels,
@@ -194,9 +197,82 @@ def _local_outside_levels(img, centres, d0, normals, rho, h, clearance):
     return level, count
 
 
-def _one_pass(img, conic, levels, h, circular, blur, local_outside=False):
-    centres = boundary_pixels(conic, img.shape, margin=h + 1)
-    geo = ellipse_local_geometry(conic, centres.astype(np.float64))
+def _front_disc_areas(rims, centres, h):
+    """Area (px^2) of each window inside the front rim's image (its osculating
+    circle at the window), and the window's offset d to it along the normal."""
+    g = ellipse_local_geometry(rims.front, centres.astype(np.float64))
+    d = np.sum((g.foot - centres) * g.normals, axis=1)
+    return _model_area(d, g.normals, np.minimum(g.radius, STRAIGHT_RADIUS_PX), h)
+
+
+#: Wall pixels: centres at least this far (px, a pixel's half-diagonal plus
+#: margin for the rims' error) inside the front rim and outside the back rim.
+WALL_CLEARANCE_PX = 0.75
+#: Fewest pure wall pixels for the wall model; with fewer the back-rim
+#: windows keep the local outside level.
+MIN_WALL_PIXELS = 4
+
+
+def wall_level(img: np.ndarray, rims: RimPair) -> tuple[float, int]:
+    """Mean grey level of the hole's lit wall and the number of pixels used:
+    the pixels whose centres lie :data:`WALL_CLEARANCE_PX` inside the front
+    rim's image and as far outside the back rim's (the crescent between the
+    back-rim arc of the aperture and the front rim)."""
+    e = rims.front.to_ellipse()
+    h, w = img.shape
+    u0, u1 = max(int(e.cu - e.a - 2), 0), min(int(e.cu + e.a + 3), w)
+    v0, v1 = max(int(e.cv - e.a - 2), 0), min(int(e.cv + e.a + 3), h)
+    vv, uu = np.mgrid[v0:v1, u0:u1]
+    pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
+    d = [np.sum((pts - g.foot) * g.normals, axis=1) for g in (ellipse_local_geometry(c, pts) for c in rims)]
+    wall = (d[0] < -WALL_CLEARANCE_PX) & (d[1] > WALL_CLEARANCE_PX)
+    n = int(np.count_nonzero(wall))
+    return (float(np.mean(img[v0:v1, u0:u1].ravel()[wall])) if n else np.nan), n
+
+
+def _wall_targets(img, sums, centres, labels, rims, levels, out_level, h):
+    """Aperture areas of the back-rim windows with the lit wall modelled.
+
+    On the back-rim arc the outside of the aperture is first the hole's lit
+    wall (level ``L_w``, inside the front rim's image), then the front face
+    (``L_f``): ``S = L_in A + L_w (A_front - A) + L_f (N - A_front)`` with
+    ``A_front`` the window's area inside the front rim (its osculating
+    circle; the rims come from a first pose fit, to a few 0.01 px) and
+    ``L_w`` the mean of the pure wall pixels (:func:`wall_level`). Returns
+    the targets ``A`` (NaN off the back rim) and ``L_w``, or ``(None, nan)``
+    with too few wall pixels.
+    """
+    l_wall, n = wall_level(img, rims)
+    if n < MIN_WALL_PIXELS:
+        return None, np.nan
+    a_front = _front_disc_areas(rims, centres, h)
+    n_pix = (2 * h + 1) ** 2
+    target = _area_ratio(sums - out_level * n_pix - (l_wall - out_level) * a_front, levels.inside - l_wall)
+    return np.where(labels == 1, target, np.nan), l_wall
+
+
+#: Contrasts (grey levels) below this fraction of the inside level count as none.
+MIN_CONTRAST_FRACTION = 1e-3
+
+
+def _area_ratio(excess, contrast):
+    """``excess / contrast`` (the window's area inside the edge), NaN where the
+    contrast is below :data:`MIN_CONTRAST_FRACTION` of its scale (no division
+    by zero, no inf: the caller drops those windows)."""
+    contrast = np.broadcast_to(np.asarray(contrast, float), np.shape(excess))
+    scale = np.max(np.abs(contrast)) if contrast.size else 0.0
+    good = np.abs(contrast) > MIN_CONTRAST_FRACTION * max(scale, np.finfo(float).tiny)
+    return np.divide(excess, contrast, out=np.full(np.shape(excess), np.nan), where=good)
+
+
+def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None):
+    labels = None
+    if rims is None:
+        centres = boundary_pixels(conic, img.shape, margin=h + 1)
+        geo = ellipse_local_geometry(conic, centres.astype(np.float64))
+    else:
+        centres = aperture_boundary_pixels(rims, img.shape, margin=h + 1)
+        geo, _, labels = aperture_local_geometry(rims, centres.astype(np.float64))
     rho = geo.radius if circular else np.full(len(centres), STRAIGHT_RADIUS_PX)
     rho = np.minimum(rho, STRAIGHT_RADIUS_PX)
     n_pix = (2 * h + 1) ** 2
@@ -209,8 +285,20 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False):
         out_level = np.where(use, loc, out_level)
         n_out = np.where(use, cnt, 0)
     contrast = levels.inside - out_level
-    target = (_window_sums(img, centres, h) - n_pix * out_level) / contrast
-    d, ok = _solve_offsets(target, geo.normals, rho, h, blur)
+    sums = _window_sums(img, centres, h)
+    target = _area_ratio(sums - n_pix * out_level, contrast)
+    if rims is not None and local_outside:
+        wall_target, l_wall = _wall_targets(img, sums, centres, labels, rims, levels, out_level, h)
+        if wall_target is not None:
+            on_wall = np.isfinite(wall_target)
+            target = np.where(on_wall, wall_target, target)
+            contrast = np.where(on_wall, levels.inside - l_wall, contrast)
+    # A window without contrast (its local outside or wall level as bright as
+    # the inside, as on a small, blurred or steep hole) locates no edge: drop it
+    # rather than pass an infinite area to the solver.
+    bad = ~np.isfinite(target)
+    d, ok = _solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur)
+    ok &= ~bad
     # Edge points whose window holds both sides of the boundary, unambiguously.
     ok &= np.abs(d) <= h - 0.5
     eps = 1e-3
@@ -220,7 +308,8 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False):
     # level's, which the (N - M_out) pixels not used to estimate it share.
     var = a_in * levels.sigma_inside**2 + (n_pix - n_out - a_in).clip(0) * levels.sigma_outside**2
     var += np.where(n_out > 0, (n_pix - n_out) ** 2 / np.maximum(n_out, 1), 0.0) * levels.sigma_outside**2
-    sigma = np.sqrt(var) / (np.abs(contrast) * np.maximum(slope, 1e-9))
+    # Dropped windows (no contrast) are excluded by ok; the floor keeps the division finite.
+    sigma = np.sqrt(var) / (np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.maximum(slope, 1e-9))
     xy = centres + d[:, None] * geo.normals
     arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
     per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(centres) / arc
@@ -240,6 +329,7 @@ def moment_edges(
     blur_px: float = 0.0,
     passes: int = 3,
     local_outside: bool = False,
+    rims: RimPair | None = None,
 ) -> EdgePoints:
     """Moment-preserving (area) subpixel edges with a circular-arc boundary.
 
@@ -275,6 +365,12 @@ def moment_edges(
         Passes (the geometry converges about 5x per pass); each after the first
         takes the normals and curvatures of an
         ellipse fitted (``cv2.fitEllipseDirect``) to the previous one's points.
+    rims : RimPair, optional
+        The images of a through-hole's two rims (e.g. from a first pose fit):
+        one pass whose windows follow the aperture's boundary and take their
+        normal and curvature from the rim each lies on, instead of from an
+        ellipse fitted to the whole (non-elliptic) aperture. ``boundary``
+        still gives the grey levels.
 
     Returns
     -------
@@ -296,6 +392,10 @@ def moment_edges(
         raise InvalidInputError(f"blur_px must be finite and >= 0, got {blur_px}")
     conic = coarse_conic(boundary)
     levels = blob_levels(img, conic, inner_px=h + 1.5, outer_px=h + 6.0)
+    if rims is not None:
+        if not isinstance(rims, RimPair):
+            raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
+        return check_count(_one_pass(img, conic, levels, h, circular, blur, local_outside, rims))
     points = _one_pass(img, conic, levels, h, circular, blur)
     for _ in range(max(int(passes), 1) - 1):
         conic = fit_coarse_ellipse(check_count(points).xy)

@@ -11,8 +11,23 @@ contribution u_i(y) = |c_i| u(x_i) and its share u_i^2 / sum_j u_j^2 of the
 combined variance (GUM, JCGM 100:2008, 5.1.2, uncorrelated inputs). Tilt and
 feature size are operating conditions, not error sources: their sweeps (at
 the nominal edge noise) show how the RMS error depends on them, and their
-slopes are listed without a contribution. Plate thickness and defocus need
-the renderer and are listed as such until the render-based trial exists.
+slopes are listed without a contribution.
+
+Plate thickness, hole-wall reflectance and defocus need the renderer: their
+trials (:mod:`experiments.budget_render`) render a one-hole plate through a
+window of the camera and measure it with :func:`estimate.measure` against the
+frame's exact truth. Their sweeps move the real plate (thickness 0..6 mm, the
+walls' albedo, the thin lens's blur disc); their sensitivity coefficients are
+the sweep slopes of the chain's (two-rim) errors, except for the thickness,
+whose input quantity is the thickness the two-rim model is given: its
+coefficient is the derivative of the errors in that assumed thickness at the
+nominal plate (central difference on the same edge points). The thickness
+sweep also records the single-ellipse pipeline's errors, which the hole
+walls bias.
+
+The combined run (Monte Carlo) draws the analytic path's inputs only; the
+render inputs enter the GUM combination (root sum of squares) through their
+rows.
 """
 
 from __future__ import annotations
@@ -35,12 +50,16 @@ FACTORS = (
     ("distortion_k1", "systematic", "1", "uncompensated radial distortion k1"),
     ("calib_fx_rel", "systematic", "1", "calibration error: relative error of fx"),
     ("calib_cx_px", "systematic", "px", "calibration error: error of cx"),
-    ("thickness_mm", "requires render", "mm", "plate thickness (hole walls)"),
-    ("defocus_px", "requires render", "px", "defocus blur"),
+    ("thickness_mm", "systematic (render)", "mm", "plate thickness assumed by the two-rim model (hole walls)"),
+    ("wall_reflectance", "systematic (render)", "1", "hole-wall reflectance (diffuse albedo)"),
+    ("defocus_px", "systematic (render)", "px", "defocus: thin-lens blur-disc diameter at the hole"),
     ("tilt_deg", "condition", "deg", "tilt of the plate"),
     ("feature_size_px", "condition", "px", "feature size (hole diameter in the image)"),
 )
 RANDOM_SWEEPS = {"edge_noise_px", "tilt_deg", "feature_size_px"}
+RENDER_SWEEPS = {"thickness_mm", "wall_reflectance", "defocus_px"}
+#: Extra curves of a render sweep: the single-ellipse pipeline's errors and the centre shift.
+RENDER_EXTRAS = tuple(f"single_{o}" for o in OUTPUTS) + ("center_shift_px",)
 UNITS = {"normal_error_deg": "deg", "center_error_mm": "mm", "depth_error_mm": "mm"}
 
 
@@ -51,7 +70,16 @@ def nominal_setup(cfg: dict) -> dict[str, Any]:
             "hole_radius_mm": plate["hole_radius_mm"], "distance_mm": plate["distance_mm"],
             "offset_mm": list(plate["offset_mm"]), "tilt_deg": plate["tilt_deg"],
             "thickness_mm": 0.0, "edge_noise_px": 0.0, "distortion_k1": 0.0, "calib_fx_rel": 0.0,
-            "calib_cx_px": 0.0, "defocus_px": 0.0}
+            "calib_cx_px": 0.0, "defocus_px": 0.0, "wall_reflectance": plate["wall_reflectance"]}
+
+
+def render_setup(cfg: dict, factor: str, value: float) -> dict[str, Any]:
+    """The nominal set-up of a render trial (the real plate's thickness, the
+    nominal wall albedo, no blur) with ``factor`` set to ``value``."""
+    s = nominal_setup(cfg)
+    s["thickness_mm"] = cfg["plate"]["thickness_mm"]
+    s[factor] = float(value)
+    return s
 
 
 def setup_at(cfg: dict, factor: str, value: float) -> dict[str, Any]:
@@ -95,8 +123,16 @@ def plan_budget(cfg: dict) -> BudgetPlan:
     base, n = cfg["run"]["seed"], cfg["run"]["trials_per_point"]
     common = {"edge_points": cfg["measurement"]["edge_points"], "fit_method": cfg["measurement"]["fit_method"]}
     sweeps: dict[str, list[tuple[float, list[Trial]]]] = {}
+    from .budget_render import render_options
+
+    rcommon = {"render": render_options(cfg), "fit_method": cfg["measurement"]["fit_method"]}
     for factor, role, _, _ in FACTORS:
-        if role == "requires render":
+        if factor in RENDER_SWEEPS:
+            # one seed for every render trial: equal scenes share one cached frame
+            sweeps[factor] = [(float(v), [Trial({"kind": "render", "factor": factor, "value": float(v),
+                                                 "setup": render_setup(cfg, factor, v), **rcommon},
+                                                _seed(base, "render") % 2**31)])
+                              for v in cfg["sweeps"][factor]]
             continue
         reps = n if factor in RANDOM_SWEEPS else 1
         sweeps[factor] = [
@@ -126,6 +162,9 @@ def check_visibility(cfg: dict, plan: BudgetPlan) -> None:
     seen: set[str] = set()
     for trial in [plan.sweeps[f][0][1][0] for f in plan.sweeps] + plan.trials:
         s = trial.params["setup"]
+        if trial.params["kind"] == "render":
+            _check_window(cfg, s)
+            continue
         tag = repr(sorted((k, v) for k, v in s.items() if k != "edge_noise_px"))
         if tag in seen:
             continue
@@ -140,6 +179,25 @@ def check_visibility(cfg: dict, plan: BudgetPlan) -> None:
             raise ConfigError(key, f"the camera cannot see the plate's hole: its image spans u in [{lo[0]:.1f}, "
                                    f"{hi[0]:.1f}], v in [{lo[1]:.1f}, {hi[1]:.1f}] px, outside the {W} x {H} image "
                                    f"(camera.*, plate.distance_mm, plate.offset_mm, plate.tilt_deg)")
+
+
+def _check_window(cfg: dict, s: dict) -> None:
+    """The render window must lie in the image and hold the hole's image with a margin."""
+    from .budget_render import window
+    from .budget_trial import rim_pixels
+
+    W, H = cfg["camera"]["width_px"], cfg["camera"]["height_px"]
+    w, h = (int(v) for v in cfg["render"]["window_px"])
+    u0, v0 = window(s, (w, h))
+    if u0 < 0 or v0 < 0 or u0 + w > W or v0 + h > H:
+        raise ConfigError("render.window_px", f"the {w} x {h} window around the hole (corner ({u0}, {v0})) leaves "
+                                              f"the {W} x {H} image")
+    uv = rim_pixels(dict(s, distortion_k1=0.0), 64) - [u0, v0]
+    margin = 8.0 + float(s["defocus_px"])
+    if uv.min() < margin or np.max(uv[:, 0]) > w - 1 - margin or np.max(uv[:, 1]) > h - 1 - margin:
+        raise ConfigError("render.window_px", f"the hole's image (u in [{uv[:, 0].min():.1f}, {uv[:, 0].max():.1f}], "
+                                              f"v in [{uv[:, 1].min():.1f}, {uv[:, 1].max():.1f}] px in the window) "
+                                              f"does not fit the {w} x {h} window with a {margin:g} px margin")
 
 
 def _culprit(trial: Trial, s: dict, cfg: dict) -> str:
@@ -173,10 +231,11 @@ def sweep_curves(plan: BudgetPlan, results: dict[str, dict]) -> dict[str, dict[s
     Y for a systematic input, the RMS of Y over the seeds for a random one)."""
     curves = {}
     for factor, points in plan.sweeps.items():
-        xs, ys = [], {o: [] for o in OUTPUTS}
+        names = OUTPUTS + (RENDER_EXTRAS if factor in RENDER_SWEEPS else ())
+        xs, ys = [], {o: [] for o in names}
         for value, trials in points:
             xs.append(value)
-            for o in OUTPUTS:
+            for o in names:
                 vals = [results[t.key][o] for t in trials]
                 ys[o].append(rms(vals) if factor in RANDOM_SWEEPS else float(np.mean(vals)))
         curves[factor] = {"x": xs, **ys}
@@ -193,15 +252,16 @@ def budget_rows(cfg: dict, plan: BudgetPlan, results: dict[str, dict]) -> list[d
         for factor, role, unit, desc in FACTORS:
             row = {"output": out, "input": factor, "description": desc, "role": role, "unit": unit,
                    "u_x": u.get(factor), "c": None, "c_unit": f"{UNITS[out]}/{unit}", "u_i": None, "share": None}
-            if role == "requires render":
-                row["note"] = "requires render: skipped until the render-based trial exists"
+            if factor == "thickness_mm":
+                row["c"], row["note"] = _thickness_coefficient(cfg, plan, results, out)
             else:
                 row["c"] = slope(curves[factor]["x"], curves[factor][out])
-                row["note"] = "operating condition: slope of the RMS error, no contribution" \
-                    if role == "condition" else ""
-                if role in ("random", "systematic"):
-                    row["u_i"] = abs(row["c"]) * u[factor]
-                    contrib[factor] = row["u_i"]
+                row["note"] = {"condition": "operating condition: slope of the RMS error, no contribution",
+                               "systematic (render)": "slope of the rendered sweep (one-hole plate, "
+                                                      "estimate.measure, two-rim fit)"}.get(role, "")
+            if role != "condition":
+                row["u_i"] = abs(row["c"]) * u[factor]
+                contrib[factor] = row["u_i"]
             rows.append(row)
         total = sum(v**2 for v in contrib.values())
         for row in rows[-len(FACTORS):]:
@@ -215,6 +275,20 @@ def budget_rows(cfg: dict, plan: BudgetPlan, results: dict[str, dict]) -> list[d
                      "role": "", "unit": UNITS[out], "u_x": None, "c": None, "c_unit": "", "u_i": rms(mc),
                      "share": None, "note": "all error sources drawn at their u(x_i) at once"})
     return rows
+
+
+def _thickness_coefficient(cfg: dict, plan: BudgetPlan, results: dict[str, dict], out: str) -> tuple[float, str]:
+    """d(out)/d(assumed thickness) at the sweep point nearest the nominal plate
+    (the render trial's central difference), and the row's note."""
+    t0 = cfg["plate"]["thickness_mm"]
+    points = [(v, ts) for v, ts in plan.sweeps["thickness_mm"] if v > 0]
+    if not points:
+        return 0.0, "no thick plate in the sweep: no derivative"
+    v, ts = min(points, key=lambda p: abs(p[0] - t0))
+    c = float(np.mean([results[t.key][f"dthickness_{out}"] for t in ts]))
+    single = float(np.mean([results[t.key][f"single_{out}"] for t in ts]))
+    return c, (f"derivative in the thickness the two-rim model assumes, at a {v:g} mm plate; the single-ellipse "
+               f"pipeline's error there: {single:.4g} {UNITS[out]}")
 
 
 # --- running ------------------------------------------------------------------------------
@@ -246,12 +320,23 @@ def run_budget(config: Path | str | None = None, out: Path | str = "out/budget",
     store = TrialStore(out)
     write_run_metadata(out, cfg)
     trials = plan.trials
-    values = run_trials(run_trial, trials, store, scheduler=scheduler, progress=progress, desc="budget trials",
+    values = run_trials(budget_trial, trials, store, scheduler=scheduler, progress=progress, desc="budget trials",
                         on_stored=on_stored)
     results = {t.key: v for t, v in zip(trials, values)}
     rows = budget_rows(cfg, plan, results)
     write_budget(out, cfg, rows, sweep_curves(plan, results))
     return rows
+
+
+def budget_trial(params: dict, seed: int) -> dict[str, float]:
+    """One trial of the budget: the render path for ``kind == "render"``
+    (:func:`experiments.budget_render.run_render_trial`), else the analytic one
+    (:func:`experiments.budget_trial.run_trial`)."""
+    if params["kind"] == "render":
+        from .budget_render import run_render_trial
+
+        return run_render_trial(params, seed)
+    return run_trial(params, seed)
 
 
 def write_run_metadata(out: Path, cfg: dict) -> None:

@@ -23,8 +23,14 @@ def budget_markdown(cfg: dict, rows: list[dict]) -> str:
     """One table per output quantity."""
     parts = ["# Error budget (GUM)", "",
              "Sensitivity coefficients are least-squares slopes of one-factor sweeps on the analytic path "
-             "(exact rim -> perturbation -> estimate.fit_ellipse -> estimate.circle_pose); contributions "
-             "u_i = |c_i| u(x_i); shares of the combined variance assume uncorrelated inputs.",
+             "(exact rim -> perturbation -> estimate.fit_ellipse -> estimate.circle_pose) and, for the rows "
+             "marked 'systematic (render)', on the render path (a one-hole plate rendered by render.render "
+             f"through a {cfg['render']['window_px'][0]:g} x {cfg['render']['window_px'][1]:g} px window of the "
+             f"camera at {cfg['render']['spp']} spp, thin lens f/{cfg['render']['f_number']:g}, noiseless "
+             f"{cfg['render']['sensor']} sensor -> estimate.measure, gradient edges, two-rim fit -> errors "
+             "against the frame's exact truth). The thickness row's coefficient is the derivative in the "
+             "thickness the two-rim model assumes. Contributions u_i = |c_i| u(x_i); shares of the combined "
+             "variance assume uncorrelated inputs. The Monte Carlo combined run draws the analytic inputs only.",
              f"Quick run: {cfg['run']['quick']}; trials per random sweep point: {cfg['run']['trials_per_point']}; "
              f"combined run: {cfg['run']['combined_trials']} trials; seed {cfg['run']['seed']}.", ""]
     for out in OUTPUTS:
@@ -41,20 +47,29 @@ def sweep_figure_names(cfg: dict) -> list[str]:
     """The PNG file names, one per sweep that ran."""
     from .budget import FACTORS
 
-    return [f"sweep_{f}.png" for f, role, _, _ in FACTORS if role != "requires render"]
+    return [f"sweep_{f}.png" for f, _, _, _ in FACTORS]
 
 
 def plot_sweep(path: Path, factor: str, curve: dict[str, list[float]]) -> Path:
     """Three panels (one per output) of a one-factor sweep."""
     from .budget import RANDOM_SWEEPS, UNITS
 
-    fig, axes = new_figure(1, 3, figsize=(11, 3.2))
+    from .budget import FACTORS
+
+    unit = {f: u for f, _, u, _ in FACTORS}[factor]
+    fig, axes = new_figure(1, 3, figsize=(12, 3.6))
+    render = f"single_{OUTPUTS[0]}" in curve
     for ax, out in zip(axes, OUTPUTS):
-        ax.plot(curve["x"], curve[out], "o-")
-        ax.set_xlabel(factor)
+        ax.plot(curve["x"], curve[out], "o-", label="two-rim fit (the chain's pose)" if render else None)
+        if render and factor == "thickness_mm":
+            ax.plot(curve["x"], curve[f"single_{out}"], "s--", label="single ellipse (paper's pipeline)")
+        ax.set_xlabel(f"{factor} ({unit})")
         ax.set_ylabel(("RMS " if factor in RANDOM_SWEEPS else "") + f"{out} ({UNITS[out]})")
         ax.grid(True, alpha=0.3)
-    fig.suptitle(f"one-factor sweep: {factor}")
+        if render:
+            ax.legend(fontsize=7)
+    kind = "rendered one-hole plate" if render else "analytic rim"
+    fig.suptitle(f"one-factor sweep: {factor} ({kind})")
     return save_figure(fig, path)
 
 
@@ -63,8 +78,11 @@ def write_budget(out: Path, cfg: dict, rows: list[dict], curves: dict[str, dict]
     write_markdown(out / "budget.md", budget_markdown(cfg, rows))
     write_csv(out / "budget.csv", COLUMNS, [[r.get(c) for c in COLUMNS] for r in rows])
     write_json(out / "budget.json", {"rows": rows, "sweeps": curves})
-    sweep_rows = [[f, x] + [curve[o][i] for o in OUTPUTS] for f, curve in curves.items()
-                  for i, x in enumerate(curve["x"])]
-    write_csv(out / "sweeps.csv", ["factor", "value", *OUTPUTS], sweep_rows)
+    from .budget import RENDER_EXTRAS
+
+    sweep_rows = [[f, x] + [curve[o][i] for o in OUTPUTS] + [curve[o][i] if o in curve else None
+                                                              for o in RENDER_EXTRAS]
+                  for f, curve in curves.items() for i, x in enumerate(curve["x"])]
+    write_csv(out / "sweeps.csv", ["factor", "value", *OUTPUTS, *RENDER_EXTRAS], sweep_rows)
     for factor, curve in curves.items():
         plot_sweep(out / f"sweep_{factor}.png", factor, curve)

@@ -19,8 +19,8 @@ DEFAULT_TOML = """
 # circlepose budget: the default set-up (a 25 mm hole seen by a 640 x 480 camera).
 
 [camera]
-fx_px = 1700.0        # focal length (px): 25 mm lens, 2/3-inch CCD pitch
-fy_px = 1700.0
+fx_px = 1900.0        # focal length (px): render.default_scene's 25 mm lens on a 2/3-inch CCD
+fy_px = 1900.0
 cx_px = 319.5         # principal point (px)
 cy_px = 239.5
 width_px = 640
@@ -31,7 +31,8 @@ hole_radius_mm = 12.5
 distance_mm = 864.0   # along the optical axis, to the hole's centre
 offset_mm = [20.0, -10.0]  # lateral (x, y) position of the hole's centre
 tilt_deg = 30.0       # rotation of the plate about the camera's x axis
-thickness_mm = 6.0
+thickness_mm = 6.0    # the render trials' plate (the analytic path sees a thin rim)
+wall_reflectance = 0.2  # diffuse albedo of the hole walls (render.PlateSpec's default)
 
 [measurement]
 edge_points = 200     # boundary points per ellipse fit
@@ -43,8 +44,9 @@ edge_noise_px = 0.05
 distortion_k1 = 0.005
 calib_fx_rel = 0.002
 calib_cx_px = 0.5
-thickness_mm = 0.01
-defocus_px = 0.3
+thickness_mm = 0.01  # of the thickness the two-rim model assumes
+wall_reflectance = 0.05
+defocus_px = 0.3     # blur-disc diameter of the thin lens at the hole
 
 [sweeps]
 edge_noise_px = [0.0, 0.05, 0.1, 0.2, 0.3]
@@ -54,7 +56,18 @@ distortion_k1 = [0.0, 0.005, 0.01, 0.02, 0.04]
 calib_fx_rel = [0.0, 0.002, 0.005, 0.01]
 calib_cx_px = [0.0, 0.5, 1.0, 2.0]
 thickness_mm = [0.0, 3.0, 6.0]
+wall_reflectance = [0.0, 0.1, 0.2, 0.3]
 defocus_px = [0.0, 0.5, 1.0]
+
+[render]
+# the render trials (thickness, wall reflectance, defocus): a one-hole plate
+# rendered through a window of the full camera around the hole
+window_px = [160, 120]
+border_mm = 100.0     # plate border beyond the rim (fills the window)
+spp = 16              # samples per pixel (a perfect square)
+f_number = 1.4        # thin lens (Section V-B's 25 mm f/1.4); focus set per defocus value
+focal_length_mm = 25.0
+sensor = "ccd_1990"   # render.SENSOR_PRESETS name, made noiseless (edge noise is its own factor)
 
 [run]
 seed = 20240601
@@ -70,10 +83,12 @@ combined_trials = 6
 #: Keys whose values must be > 0 (or >= 0 for lists of sweep values, see below).
 POSITIVE = {"camera.fx_px", "camera.fy_px", "camera.width_px", "camera.height_px", "plate.hole_radius_mm",
             "plate.distance_mm", "measurement.edge_points", "run.trials_per_point", "run.combined_trials",
-            "quick.trials_per_point", "quick.combined_trials"}
+            "quick.trials_per_point", "quick.combined_trials", "render.window_px", "render.border_mm",
+            "render.spp", "render.f_number", "render.focal_length_mm"}
 NON_NEGATIVE = {"plate.thickness_mm", "uncertainty.edge_noise_px", "uncertainty.distortion_k1",
                 "uncertainty.calib_fx_rel", "uncertainty.calib_cx_px", "uncertainty.thickness_mm",
-                "uncertainty.defocus_px", "sweeps.edge_noise_px", "sweeps.feature_size_px", "sweeps.thickness_mm",
+                "uncertainty.defocus_px", "uncertainty.wall_reflectance", "plate.wall_reflectance",
+                "sweeps.wall_reflectance", "sweeps.edge_noise_px", "sweeps.feature_size_px", "sweeps.thickness_mm",
                 "sweeps.defocus_px", "sweeps.calib_fx_rel", "sweeps.calib_cx_px"}
 STRICTLY_POSITIVE_LISTS = {"sweeps.feature_size_px"}
 FIT_METHODS = ("geometric", "hyper", "algebraic")
@@ -135,11 +150,33 @@ def _check_ranges(cfg: dict) -> None:
         raise ConfigError("measurement.edge_points", "an ellipse fit needs at least 6 points")
     if cfg["measurement"]["fit_method"] not in FIT_METHODS:
         raise ConfigError("measurement.fit_method", f"must be one of {FIT_METHODS}")
+    _check_render(cfg)
     for key in ("plate.tilt_deg", "sweeps.tilt_deg"):
         section, name = key.split(".")
         vals = cfg[section][name] if isinstance(cfg[section][name], list) else [cfg[section][name]]
         if any(not (0 <= v < 89) for v in vals):
             raise ConfigError(key, f"tilt must be in [0, 89) degrees, got {cfg[section][name]!r}")
+
+
+def _check_render(cfg: dict) -> None:
+    import math
+
+    r = cfg["render"]
+    if len(r["window_px"]) != 2 or any(v != int(v) or v < 32 for v in r["window_px"]):
+        raise ConfigError("render.window_px", f"must be two integers >= 32 (width, height), got {r['window_px']!r}")
+    if r["spp"] < 1 or math.isqrt(int(r["spp"])) ** 2 != r["spp"]:
+        raise ConfigError("render.spp", f"must be a perfect square (1, 4, 16, 64, ...), got {r['spp']!r}")
+    for key in ("plate.wall_reflectance", "sweeps.wall_reflectance"):
+        section, name = key.split(".")
+        vals = cfg[section][name] if isinstance(cfg[section][name], list) else [cfg[section][name]]
+        if any(v > 1 for v in vals):
+            raise ConfigError(key, f"a diffuse albedo must be in [0, 1], got {cfg[section][name]!r}")
+    if r["focal_length_mm"] / r["f_number"] <= 0:
+        raise ConfigError("render.f_number", "must be > 0")
+    from render import SENSOR_PRESETS
+
+    if r["sensor"] not in SENSOR_PRESETS:
+        raise ConfigError("render.sensor", f"unknown sensor preset {r['sensor']!r}; known: {sorted(SENSOR_PRESETS)}")
 
 
 def load_config(path: Path | str | None = None, quick: bool = False) -> dict[str, Any]:

@@ -97,13 +97,15 @@ class SectionVBConfig:
     detector: str = "gradient"
     tilts_deg: tuple[float, ...] = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)
     tilt_spp: int = 16
+    #: Tilts (deg) of the independent frames that estimate the edge detector's offset (Type B).
+    bias_tilts_deg: tuple[float, ...] = (8.0, 22.0)
     progress: bool = True
 
     @classmethod
     def quick(cls) -> "SectionVBConfig":
         """The tiny variant (320 x 240, 4 spp, two tilts) for the tests (at 160 x 120 the
         holes are 7 px in radius and the two-rim fits break down)."""
-        return cls(scale=0.5, spp=4, tilts_deg=(25.0, 40.0), tilt_spp=4, progress=False)
+        return cls(scale=0.5, spp=4, tilts_deg=(25.0, 40.0), tilt_spp=4, bias_tilts_deg=(8.0,), progress=False)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -351,10 +353,13 @@ class CircleResults:
     truth: np.ndarray
     fits: list = field(default_factory=list)
     measurements: dict = field(default_factory=dict)
+    #: Covariance of the edge detector's systematic offset (Type B, common to all circles).
+    cov_bias: np.ndarray | None = None
 
     @property
     def cov(self) -> np.ndarray:
-        return self.cov_edge + self.cov_calib
+        out = self.cov_edge + self.cov_calib
+        return out if self.cov_bias is None else out + self.cov_bias
 
     def ref_slice(self) -> slice:
         return slice(0, 3)
@@ -413,6 +418,152 @@ def circle_uncertainties(measurements: dict, holes, cal, scene, progress: bool =
     truth = _truth_vector(scene, holes)
     return CircleResults(list(holes), y0, cov_edge, 0.5 * (cov_calib + cov_calib.T), truth, fits,
                          {h: measurements[h] for h in holes})
+
+
+# --------------------------------------------------------------------------- edge offset (Type B)
+def _nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """The nearest point of the closed polyline ``poly`` to each of ``points``."""
+    from scipy.spatial import cKDTree
+
+    a, b = poly, np.roll(poly, -1, axis=0)
+    _, idx = cKDTree(a).query(points, k=3)
+    best, near = np.full(len(points), np.inf), np.zeros_like(points)
+    for j in np.concatenate([idx, (idx - 1) % len(a)], axis=1).T:
+        ab = b[j] - a[j]
+        t = np.clip(np.einsum("ij,ij->i", points - a[j], ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+        q = a[j] + t[:, None] * ab
+        d = np.linalg.norm(points - q, axis=1)
+        better = d < best
+        best[better], near[better] = d[better], q[better]
+    return near
+
+
+def arc_labels(points: np.ndarray, front_px: np.ndarray, back_px: np.ndarray) -> np.ndarray:
+    """0 for the points nearer the front rim's image curve, 1 for the back rim's."""
+    df = np.linalg.norm(points - _nearest_on_polyline(points, front_px), axis=1)
+    db = np.linalg.norm(points - _nearest_on_polyline(points, back_px), axis=1)
+    return (db < df).astype(int)
+
+
+def signed_offsets(points: np.ndarray, curve_px: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Signed distance (px) of each point from ``curve_px``: > 0 outside (away from ``centre``)."""
+    q = _nearest_on_polyline(points, curve_px)
+    d = np.linalg.norm(points - q, axis=1)
+    return np.where(np.linalg.norm(points - centre, axis=1) >= np.linalg.norm(q - centre, axis=1), d, -d)
+
+
+@dataclass(frozen=True)
+class EdgeOffset:
+    """The edge detector's mean signed offset per arc (px, > 0 outward) from
+    frames with known truth that are not the measured frame: ``offset_px``
+    (front arc, back arc), ``u_offset_px`` their Type A standard uncertainties
+    (scatter of the per-hole means / sqrt(holes)), ``n_holes`` and the frames'
+    tilts. ``u_type_b_px = sqrt(offset^2 + u^2)`` is the standard uncertainty
+    the uncorrected offset contributes (GUM F.2.4.5: a known bias left
+    uncorrected, added to the uncertainty)."""
+
+    offset_px: tuple[float, float]
+    u_offset_px: tuple[float, float]
+    n_holes: int
+    tilts_deg: tuple[float, ...]
+
+    @property
+    def u_type_b_px(self) -> tuple[float, float]:
+        return tuple(float(math.hypot(b, u)) for b, u in zip(self.offset_px, self.u_offset_px))
+
+    def to_dict(self) -> dict:
+        return dict(dataclasses.asdict(self), u_type_b_px=list(self.u_type_b_px))
+
+
+def edge_offset(cfg: SectionVBConfig, root: Path) -> EdgeOffset:
+    """Measure :class:`EdgeOffset` on renders of the plate at ``cfg.bias_tilts_deg``
+    (seeds ``cfg.seed + 500 + k``, never the measured frame's), each hole's edge
+    points (true camera: the offset is the detector's, not the calibration's)
+    against its exact distorted rim images; cached under ``root``."""
+    import render
+
+    from .frame_cache import frame_key
+    from .report import write_json
+
+    scenes = [scaled_scene(cfg, tilt_reference_deg(t)) for t in cfg.bias_tilts_deg]
+    seeds = [cfg.seed + 500 + k for k in range(len(scenes))]
+    key = _hash({"frames": [frame_key(sc, cfg.spp, sd, render.DEFAULT_VARIANT) for sc, sd in zip(scenes, seeds)],
+                 "detector": cfg.detector, "v": 1})
+    path = root / f"edge_offset_{key}.json"
+    if path.is_file():
+        d = json.loads(path.read_text())
+        return EdgeOffset(tuple(d["offset_px"]), tuple(d["u_offset_px"]), d["n_holes"], tuple(d["tilts_deg"]))
+    per_hole = []  # (front mean, back mean) per hole
+    for sc, sd in zip(scenes, seeds):
+        (frame,) = frames_for([sc], cfg.spp, sd, root / "frames", False, "")
+        by_hole, _, _ = measure_frame(frame.image, sc.camera.K, sc.camera.distortion, sc, cfg.detector)
+        for h, m in by_hole.items():
+            tr = frame.truth.hole(*h)
+            pts = np.asarray(m.edges.xy, float)
+            lab = arc_labels(pts, tr.front_boundary_px, tr.back_boundary_px)
+            centre = tr.aperture_boundary_px.mean(axis=0)
+            means = []
+            for arc, curve in ((0, tr.front_boundary_px), (1, tr.back_boundary_px)):
+                sel = lab == arc
+                means.append(float(np.mean(signed_offsets(pts[sel], curve, centre))) if sel.sum() >= 5 else np.nan)
+            per_hole.append(means)
+    a = np.array(per_hole, float)
+    off, u = [], []
+    for k in range(2):
+        col = a[:, k][np.isfinite(a[:, k])]
+        if len(col) < 2:
+            raise ExperimentError("edge offset: fewer than two holes with a measurable arc")
+        off.append(float(col.mean()))
+        u.append(float(col.std(ddof=1) / math.sqrt(len(col))))
+    result = EdgeOffset(tuple(off), tuple(u), int(len(a)), tuple(float(t) for t in cfg.bias_tilts_deg))
+    write_json(path, result.to_dict())
+    return result
+
+
+def _shift_outward(points: np.ndarray, labels: np.ndarray, delta: tuple[float, float]) -> np.ndarray:
+    """Move each point ``delta[label]`` px away from the points' centroid."""
+    c = points.mean(axis=0)
+    r = points - c
+    r /= np.linalg.norm(r, axis=1, keepdims=True)
+    return points + np.asarray(delta, float)[labels][:, None] * r
+
+
+def bias_covariance(measurements: dict, holes, fits, offset: EdgeOffset, unpack, theta) -> np.ndarray:
+    """Covariance of the outputs from the uncorrected edge offset: central
+    differences of the chain in a common outward shift of each arc's points
+    (labels from the fitted rims' images), ``J diag(u_B^2) J^T``; the shift is
+    common to every hole, so the circles (and their average) are fully correlated."""
+    K, dist, R, t = unpack(theta)
+    labels = {}
+    for h, fit in zip(holes, fits):
+        pts = np.asarray(measurements[h].edges.xy, float)
+        labels[h] = arc_labels(pts, _distorted_rim(fit.front, K, dist), _distorted_rim(fit.back, K, dist))
+    radius = fits[0].front.radius
+    cols = []
+    for arc in range(2):
+        h_px = 0.05
+        vals = []
+        for sgn in (1.0, -1.0):
+            delta = [0.0, 0.0]
+            delta[arc] = sgn * h_px
+            out = [np.zeros(3)]  # the reference (calibration) does not see the test frame's edges
+            for h, fit in zip(holes, fits):
+                pts = _shift_outward(np.asarray(measurements[h].edges.xy, float), labels[h], tuple(delta))
+                v, _ = _circle_outputs(pts, K, dist, R, t, radius, fit.thickness_mm, fit.front)
+                out.append(v)
+            vals.append(np.concatenate(out))
+        J = (vals[0] - vals[1]) / (2 * h_px)
+        J[:3] = 0.0
+        cols.append(J)
+    J = np.column_stack(cols)
+    return J @ np.diag(np.square(offset.u_type_b_px)) @ J.T
+
+
+def _distorted_rim(circle, K, dist, n: int = 360) -> np.ndarray:
+    from estimate.distortion import distort_pixels
+    from estimate.projection import project_points
+
+    return distort_pixels(project_points(circle.points(n), K), K, dist)
 
 
 def _truth_vector(scene, holes) -> np.ndarray:
@@ -516,6 +667,7 @@ class SectionVBResult:
     tilts: list
     grid_ids_mirrored: bool
     timings_s: dict
+    edge_offset: EdgeOffset | None = None
 
 
 def run_section_vb(out: Path, cfg: SectionVBConfig | None = None) -> SectionVBResult:
@@ -536,15 +688,20 @@ def run_section_vb(out: Path, cfg: SectionVBConfig | None = None) -> SectionVBRe
     cal, info = calibrate_stage_views(frames, cfg.stage_offsets_mm, cfg, out)
     timings["calibrate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    offset = edge_offset(cfg, out)
+    timings["edge_offset_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     scene, frame = scenes[0], frames[0]
     by_hole, failures, flipped = measure_frame(frame.image, cal.K, cal.dist_coeffs, scene, cfg.detector)
     circles = circle_uncertainties(by_hole, table2_holes(scene), cal, scene, cfg.progress)
+    names, theta, unpack = _calib_parts(cal)
+    circles.cov_bias = bias_covariance(circles.measurements, circles.holes, circles.fits, offset, unpack, theta)
     timings["measure_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     tilts = tilt_sweep(cfg, cal, out)
     timings["tilt_sweep_s"] = time.perf_counter() - t0
     info = dict(info, measure_failures=[f.reason for f in failures])
-    return SectionVBResult(cfg, scene, frame, cal, info, circles, tilts, flipped, timings)
+    return SectionVBResult(cfg, scene, frame, cal, info, circles, tilts, flipped, timings, offset)
 
 
 __all__ = ["SectionVBConfig", "SectionVBResult", "CircleResults", "TiltPoint", "run_section_vb",

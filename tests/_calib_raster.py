@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 import estimate
-from calib._distortion import undistort_pixels
+from estimate.distortion import distort_pixels, undistort_pixels
 from calib._rotation import rodrigues
 
 
@@ -23,8 +23,6 @@ def raster_plate(plate, cam, rvec, tvec, sub: int = 6, dark: float = 0.05, brigh
         e = estimate.Conic(q).to_ellipse()
         r = e.a * 1.15 + 3
         # the hole's bbox in the distorted image: distort the undistorted centre's neighbourhood
-        from calib._distortion import distort_pixels
-
         cu, cv = distort_pixels(np.array([[e.cu, e.cv]]), cam.K, cam.dist)[0]
         u0, u1 = int(max(cu - r, 0)), int(min(cu + r, w - 1))
         v0, v1 = int(max(cv - r, 0)), int(min(cv + r, h - 1))

@@ -1,8 +1,9 @@
 """The image path: detection, identification and subpixel edges of the
 measuring chain, then the conic bundle, on exactly rasterised thin-plate
 images (3 views, 15-35 deg, 700-850 mm, k1 = -0.12; box-filtered, noise-free;
-``_calib_raster.py``). Reported sigmas here are ~0.04 px in fx and ~0.02 px in
-cx; OpenCV on ellipse centres is off by about -0.4 px in fx on this set."""
+``_calib_raster.py``). OpenCV on ellipse centres is off by about -0.4 px in fx
+on this set. The raster is box-filtered only, so the moment detector runs its
+closed form (``blur_px = 0``); the CLI test runs the defaults (measured blur)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import functools
 import numpy as np
 
 import calib
+from calib._rotation import rodrigues, rotation_angle_deg
 from calib.synthetic import synthetic_set
 
 from _calib_helpers import camera_errors
@@ -21,7 +23,7 @@ from _calib_raster import raster_plate
 def _image_set():
     s = synthetic_set(11, 3, calib.Plate(thickness_mm=0.0), points_per_rim=8, tilt_deg=(15, 35), distance_mm=(700, 850))
     images = [raster_plate(s.plate, s.camera, r, t, sub=4) for r, t in zip(s.rvecs, s.tvecs)]
-    return s, calib.views_from_images(images, s.plate), images
+    return s, calib.views_from_images(images, s.plate, edge_options={"blur_px": 0.0}), images
 
 
 def test_calibrate_images_recovers_the_camera_and_beats_ellipse_centres():
@@ -37,17 +39,28 @@ def test_calibrate_images_recovers_the_camera_and_beats_ellipse_centres():
     assert cal.rms_px < 0.03
 
 
+def test_image_path_poses_match_the_truth_in_the_plate_frame():
+    # identify_grid labels holes in the plate frame: no row reversal, no 180-degree allowance
+    s, views, _ = _image_set()
+    cal = calib.calibrate(views, s.plate)
+    assert np.all(rotation_angle_deg(rodrigues(cal.rvecs), rodrigues(s.rvecs)) < 0.02)
+    assert np.all(np.linalg.norm(cal.tvecs - s.tvecs, axis=1) < 0.3)
+
+
 def test_cli_calibrate_writes_json_and_yaml(tmp_path, capsys):
     import cv2
 
     s, _, images = _image_set()
     paths = []
-    for i, img in enumerate(images):
+    for i, img in enumerate(images[1:]):  # two views suffice for k1k2 and keep the test short
         p = tmp_path / f"v{i}.png"
         cv2.imwrite(str(p), np.round(img * 65535).astype(np.uint16))
         paths.append(p)
     out = tmp_path / "calib.json"
     cal = calib.cli_calibrate(paths, s.plate, out, progress=False)
     assert out.is_file() and (tmp_path / "calib.yaml").is_file()
-    assert abs(calib.Calibration.load(out).fx - s.camera.K[0, 0]) < 0.3
-    assert "v2.png" in capsys.readouterr().out
+    loaded = calib.Calibration.load(out)
+    assert loaded.fx == cal.fx
+    # two views: the CLI's wiring is under test here, the accuracy above
+    assert abs(loaded.fx - s.camera.K[0, 0]) < 4 * cal.std["fx"] + 0.02
+    assert "v1.png" in capsys.readouterr().out

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import calib
-from calib._distortion import distort_pixels, undistort_pixels
+from estimate.distortion import distort_normalized, distort_pixels, distortion_jacobian, undistort_pixels
 from calib._rotation import rodrigues
 from calib.bundle import BundleProblem
 from calib.model import CameraModel
@@ -28,6 +28,20 @@ def test_distortion_matches_opencv_and_inverts():
     ours = distort_pixels(h[:, :2] / h[:, 2:], K, dist)
     assert np.max(np.abs(ours - ref)) < 1e-9
     assert np.max(np.abs(undistort_pixels(ours, K, dist) - h[:, :2] / h[:, 2:])) < 1e-9
+
+
+def test_distortion_jacobian_matches_central_differences():
+    # the bundle's distortion metric uses it; a wrong term would bias every edge's weight
+    rng = np.random.default_rng(1)
+    dist = np.array([-0.12, 0.05, 1e-3, -5e-4, 0.01])
+    xy = rng.uniform(-0.35, 0.35, (200, 2))
+    J = distortion_jacobian(xy, dist)
+    h = 1e-6
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        fd = (distort_normalized(xy + e, dist) - distort_normalized(xy - e, dist)) / (2 * h)
+        assert np.max(np.abs(J[:, :, k] - fd)) < 1e-8
 
 
 def test_rodrigues_matches_opencv():

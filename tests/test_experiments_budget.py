@@ -40,7 +40,10 @@ def test_quick_budget_writes_tables_plots_config_and_versions(uninterrupted):
     cfg, plan = prepare_budget(None, quick=True)
     assert len(list((out / "trials").glob("*.json"))) == len(plan.trials)
     md = (out / "budget.md").read_text()
-    assert "requires render" in md and "thickness_mm" in md and "defocus_px" in md
+    assert "requires render" not in md
+    for factor in ("thickness_mm", "wall_reflectance", "defocus_px"):
+        assert (out / f"sweep_{factor}.png").is_file(), factor
+        assert f"| {factor} | systematic (render) |" in md, factor
     assert json.loads((out / "versions.json").read_text())["numpy"] == np.__version__
 
 
@@ -108,6 +111,11 @@ def _write(tmp_path: Path, text: str) -> Path:
     ("[plate]\noffset_mm = [900.0, 0.0]\n", "plate.offset_mm"),
     ("[plate]\ndistance_mm = 30.0\noffset_mm = [0.0, 0.0]\n", "plate.distance_mm"),
     ("[sweeps]\nfeature_size_px = [20.0, 900.0]\n", "sweeps.feature_size_px"),
+    ("[render]\nwindow_px = [40, 30]\n", "render.window_px"),
+    ("[render]\nwindow_px = [2000, 120]\n", "render.window_px"),
+    ("[render]\nspp = 15\n", "render.spp"),
+    ("[render]\nsensor = \"ccd_2090\"\n", "render.sensor"),
+    ("[sweeps]\nwall_reflectance = [0.0, 1.5]\n", "sweeps.wall_reflectance"),
 ])
 def test_bad_configuration_fails_before_any_work_naming_the_key(tmp_path, text, key):
     out = tmp_path / "out"
@@ -126,3 +134,54 @@ def test_trial_errors_match_the_physics():
     fx = plan.sweeps["calib_fx_rel"][-1][1][0]  # fx 1 % too large: the depth grows by about 1 %
     r = run_trial(fx.params, fx.seed)
     assert r["depth_error_mm"] == pytest.approx(0.01 * cfg["plate"]["distance_mm"], rel=0.3)
+
+
+def test_budget_camera_is_the_renderers_default():
+    import render
+
+    cam, default = load_config(None)["camera"], render.CameraSpec()
+    assert (cam["fx_px"], cam["fy_px"], cam["cx_px"], cam["cy_px"]) == (default.fx, default.fy, default.cx, default.cy)
+    assert (cam["width_px"], cam["height_px"]) == (default.width, default.height)
+
+
+def test_render_rows_have_contributions_and_the_walls_bias_the_single_ellipse(uninterrupted):
+    rows = json.loads((uninterrupted / "budget.json").read_text())
+    by = {(r["output"], r["input"]): r for r in rows["rows"]}
+    for out in ("normal_error_deg", "center_error_mm", "depth_error_mm"):
+        for factor in ("thickness_mm", "wall_reflectance", "defocus_px"):
+            r = by[(out, factor)]
+            assert r["c"] is not None and np.isfinite(r["c"]) and r["u_i"] == pytest.approx(abs(r["c"]) * r["u_x"])
+            assert 0.0 <= r["share"] <= 1.0
+    th = rows["sweeps"]["thickness_mm"]
+    assert th["x"] == [0.0, 3.0, 6.0]
+    # a thin plate: the two pipelines are one; small errors against the exact truth
+    assert th["single_depth_error_mm"][0] == pytest.approx(th["depth_error_mm"][0])
+    assert th["normal_error_deg"][0] < 0.2 and abs(th["depth_error_mm"][0]) < 1.5
+    # 6 mm of hole wall: the single ellipse is the aperture, not the rim; its depth is off by
+    # about t / tan(...) magnified (tens of mm), the two-rim fit stays within a few mm
+    assert th["single_depth_error_mm"][2] > 10.0 and abs(th["depth_error_mm"][2]) < 3.0
+    assert th["single_normal_error_deg"][2] > 10 * th["normal_error_deg"][2]
+    # the apparent centre of the aperture moves away from the front rim's with the thickness
+    assert th["center_shift_px"][0] < 0.1 < th["center_shift_px"][1] < th["center_shift_px"][2]
+
+
+def test_thin_lens_blur_inverts_and_the_window_is_an_exact_crop():
+    from experiments.budget import render_setup
+    from experiments.budget_render import blur_px, focus_for_blur, render_options, render_scene
+
+    cfg = load_config(None)
+    s = render_setup(cfg, "defocus_px", 0.7)
+    opt = render_options(cfg)
+    scene = render_scene(s, opt)
+    depth = s["distance_mm"]
+    assert blur_px(scene.camera.focus_distance_mm, depth, s["fx_px"], 25.0, 1.4) == pytest.approx(0.7, rel=1e-9)
+    assert focus_for_blur(0.0, depth, 1900.0, 25.0, 1.4) == pytest.approx(depth)
+    import estimate
+
+    from experiments.budget_trial import intrinsics, true_circle
+    full = estimate.projected_center(true_circle(s), intrinsics(s))
+    crop = estimate.projected_center(true_circle(s), scene.camera.K)
+    shift = np.subtract(full, crop)
+    assert np.allclose(shift, np.round(shift), atol=1e-9)  # an integer shift: the window is a crop
+    w, h = opt["window_px"]
+    assert np.allclose(crop, [(w - 1) / 2, (h - 1) / 2], atol=0.5 + 1e-9)

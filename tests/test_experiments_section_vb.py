@@ -122,3 +122,55 @@ def test_quick_job_calibration_and_tilt_sweep_against_truth(quick_run):
         # at 320 x 240 (holes ~14 px in radius) a few two-rim fits keep the wrong branch: the median is the test
         assert s["n_holes"] >= 20 and s["normal_error_median_deg"] < 2.0 and s["n_gross"] <= s["n_holes"] // 2, s
         assert abs(s["depth_error_mean_mm"]) < 5.0, s
+
+
+def test_tilt_scenes_have_their_tilt_and_distinct_cache_keys():
+    import render
+    from experiments.frame_cache import frame_key
+
+    cfg = vb.SectionVBConfig.quick()
+    keys = set()
+    for tilt in (10.0, 25.0, 40.0):
+        scene = vb.scaled_scene(cfg, vb.tilt_reference_deg(tilt))
+        normal = scene.plate_to_camera.R[:, 2]  # faces the camera: -z in the camera frame
+        assert np.rad2deg(np.arccos(-normal[2])) == pytest.approx(tilt, abs=1e-9)
+        keys.add(frame_key(scene, cfg.tilt_spp, 0, render.DEFAULT_VARIANT))
+    assert len(keys) == 3
+
+
+def test_quick_job_tilt_points_are_distinct_measurements(quick_run):
+    out, _ = quick_run
+    points = json.loads((out / "section_vb" / "tilt_sweep.json").read_text())["points"]
+    assert [p["tilt_deg"] for p in points] == [25.0, 40.0]
+    assert points[0]["depth_error_mm"] != points[1]["depth_error_mm"]
+    assert points[0]["normal_error_deg"] != points[1]["normal_error_deg"]
+
+
+def test_signed_offsets_and_arc_labels_on_circles():
+    t = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    circ = lambda r, c=(0.0, 0.0): np.column_stack([c[0] + r * np.cos(t), c[1] + r * np.sin(t)])  # noqa: E731
+    pts = circ(10.1)[::7]
+    np.testing.assert_allclose(vb.signed_offsets(pts, circ(10.0), np.zeros(2)), 0.1, atol=1e-3)
+    np.testing.assert_allclose(vb.signed_offsets(circ(9.95)[::5], circ(10.0), np.zeros(2)), -0.05, atol=1e-3)
+    front, back = circ(10.0), circ(10.0, (3.0, 0.0))
+    lab = vb.arc_labels(np.array([[-10.0, 0.0], [13.0, 0.0]]), front, back)
+    assert lab.tolist() == [0, 1]
+
+
+def test_quick_job_reports_the_edge_offset_as_type_b_and_both_claims(quick_run):
+    out, result = quick_run
+    d = out / "section_vb"
+    assert result.ok  # the job ran; the claims are reported, not fatal
+    eo = json.loads((d / "edge_offset.json").read_text())
+    assert eo["n_holes"] >= 20 and eo["tilts_deg"] == [8.0]
+    for b, u, ub in zip(eo["offset_px"], eo["u_offset_px"], eo["u_type_b_px"]):
+        assert abs(b) < 0.3 and 0 < u < 0.1 and ub == pytest.approx(np.hypot(b, u))
+    t1 = json.loads((d / "table1.json").read_text())
+    t2 = json.loads((d / "table2.json").read_text())
+    assert all(u > 0 for u in t1["deviation"]["u_edge_offset_deg"] + t2["deviation"]["u_edge_offset_mm"])
+    assert all(ub <= u for ub, u in zip(t1["deviation"]["u_edge_offset_deg"], t1["deviation"]["u_deg"]))
+    cl = json.loads((d / "claims.json").read_text())
+    assert len(cl["orientation_within_3u"]) == 3 and len(cl["position_smaller_than_paper"]) == 3
+    report = (out / "report.md").read_text()
+    assert "Claim 1 (smaller than the paper's)" in report and "Claim 2 (within 3 u of zero)" in report
+    assert "Type B" in report

@@ -84,18 +84,23 @@ def test_distortion_compensation_matters(thin_frame):
 
 
 # RMS tolerances (px): 0.02 is the bound, met by the moment detector on
-# a thin plate (measured 0.007). The others are regression guards at their
-# measured values plus ~25 %, NOT the bound: gradient thin 0.020;
-# thick plates (the aperture's corners and the lit wall of the hole)
-# gradient 0.027, moment 0.061.
-@pytest.mark.parametrize("thickness, detector, tol", [(0.0, "moment", 0.02), (0.0, "gradient", 0.025),
-                                                       (6.0, "moment", 0.075), (6.0, "gradient", 0.034)])
-def test_noise_free_edges_on_the_truth_boundary(thickness, detector, tol):
+# a thin plate (measured 0.007) and on a thick one whose hole walls do not
+# reflect (0.006: the detector follows each rim with its own curvature,
+# estimate.edges.RimPair). The others are regression guards at their measured
+# values plus ~25 %, NOT the bound: gradient thin 0.020, thick 0.018
+# (dark wall) and 0.027 (lit wall, the wall's step within its filter); moment
+# with the lit wall 0.030 (the wall's level is not uniform along its
+# crescent; was 0.061 with one ellipse's geometry and one outside level).
+@pytest.mark.parametrize("thickness, wall, detector, tol", [
+    (0.0, 0.2, "moment", 0.02), (0.0, 0.2, "gradient", 0.025),
+    (6.0, 0.0, "moment", 0.02), (6.0, 0.0, "gradient", 0.023),
+    (6.0, 0.2, "moment", 0.038), (6.0, 0.2, "gradient", 0.034)])
+def test_noise_free_edges_on_the_truth_boundary(thickness, wall, detector, tol):
     # The radiance at 64 spp is the sensor-noise-free image (a box-filtered
     # area sample; its Monte Carlo coverage noise is ~0.01 px on an edge, see
     # test_render_frame). Thin: the rim; thick: the visible aperture, on the
     # points the pose fit used (those whose support clears the corners).
-    s = _scene(thickness)
+    s = _scene(thickness).with_plate(wall_reflectance=wall)
     radiance, _ = render.render_radiance(s, spp=64, seed=2)
     truth = render.frame_truth(s)
     ms = measure(radiance, *_models(s), detector=detector)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from estimate import Conic
+from estimate import Conic, ellipse_distance, fit_ellipse
 from uncertainty import _ellipse as E
 
 
@@ -64,3 +64,35 @@ def test_geometric_fit_recovers_exact_ellipse_and_batches(ellipse):
     batch = E.geometric_fit(noisy, e)
     single = np.stack([E.geometric_fit(p) for p in noisy])
     assert np.allclose(batch, single, rtol=1e-7, atol=1e-8)
+
+
+@pytest.mark.parametrize("seed, tilt_deg, n_points", [(0, 10.0, 30), (1, 45.0, 80), (2, 70.0, 20)])
+def test_geometric_fit_equals_estimate_fit_ellipse(seed, tilt_deg, n_points):
+    # the batched fit exists for speed only: it must land on estimate's own orthogonal-distance minimiser
+    from test_uncertainty_synth import synthetic_case
+    from uncertainty.linear import fit_shape
+
+    _, pts, _ = synthetic_case(seed, tilt_deg, n_points=n_points, sigma=0.3)
+    ours = E.geometric_fit(pts)
+    fit = fit_ellipse(pts, method="geometric")
+    theirs, valid = E.conic_to_shape(fit.conic.matrix)
+    assert valid
+    # both stop on their own rules (relative cost change < 1e-10 here, step < 1e-12 a there); the
+    # cost rule bounds the remaining error by sqrt(1e-10 N) ~ 1e-4 standard deviations of the fit
+    sd = np.sqrt(np.diag(fit_shape(pts, 0.3)[4]))
+    assert np.all(np.abs(ours - theirs) < 1e-4 * sd), (ours - theirs) / sd
+    # and the residuals (our 3 Newton steps against estimate's exact Eberly distance) agree to round-off
+    assert np.max(np.abs(E.distances(pts, ours) - fit.residuals_px)) < 1e-8
+
+
+def test_distances_equal_estimate_ellipse_distance(ellipse):
+    pts = ellipse.boundary_points(60) + np.random.default_rng(4).normal(0, 1.5, (60, 2))
+    e, _ = E.conic_to_shape(ellipse.matrix)
+    d_est, _ = ellipse_distance(pts, ellipse)
+    assert np.max(np.abs(E.distances(pts, e) - d_est)) < 1e-9
+
+
+def test_algebraic_start_is_estimates_direct_fit(ellipse):
+    pts = ellipse.boundary_points(25) + np.random.default_rng(5).normal(0, 0.5, (25, 2))
+    e, _ = E.conic_to_shape(fit_ellipse(pts, method="algebraic").conic.matrix)
+    assert np.allclose(E.algebraic_fit(pts), e, rtol=1e-9, atol=1e-9)

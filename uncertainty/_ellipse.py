@@ -14,6 +14,21 @@ P, ``d(P) = N . (P - X)`` with N the outward unit normal, and for any shape
 parameter ``dd/de = (dF/de)(X) / |grad F(X)|`` (the foot point's own motion
 is tangent and drops out at first order). The fit is Gauss-Newton /
 Levenberg-Marquardt on these analytic derivatives.
+
+Why this module and not ``estimate.fit_ellipse`` / ``estimate.ellipse_distance``:
+the start of the fit *is* estimate's direct fit (``estimate.fit_algebraic``,
+Halir-Flusser), and the minimiser is the same (tests: equal to
+``estimate.fit_ellipse(points, method="geometric")`` within 2e-8 of the fit's
+standard deviation, residuals within 1e-8 px of estimate's exact Eberly
+distance). What estimate lacks is a fit *vectorised over a stack of point
+sets* and the distance Jacobian in the regular ``(cu, cv, p, q, r)``
+parameters: the Monte Carlo of :func:`uncertainty.monte_carlo` re-fits
+thousands of re-noised point sets per circle, and the posterior evaluates
+the distances for every walker at once. Measured (one thread, 80 points,
+1000 re-noised sets of a 30 deg circle): 5 800 fits/s batched against 280
+fits/s calling ``estimate.fit_ellipse`` per set (620/s calling this fit per
+set), so the 2 000-20 000 trials of one Monte Carlo take 0.3-3.5 s instead of
+7-70 s.
 """
 
 from __future__ import annotations

@@ -1,0 +1,345 @@
+"""Rendered calibration sets for ``bench_calib.py``: poses, renders, a disk cache.
+
+A set is ``n_views`` Mitsuba renders of ``render.default_scene`` (640 x 480,
+fx = fy = 1900 px, the ccd_1990 sensor) with k1 = -0.12, the plate 0 or 6 mm
+thick, each view aimed at the hole grid's centre (``render.look_at_plate``)
+from 650-900 mm at a tilt of 10-60 degrees, with the tilt axis turned about
+the plate normal and the camera rolled about its axis so that the views'
+rotation axes differ (Zhang's method needs that). Poses whose holes come
+within ``MARGIN_PX`` of the image border are redrawn.
+
+Only the linear radiance is cached (``.cache/bench_calib/<hash>.npz``, the hash
+of the scene, spp, seed and variant): the sensor noise is re-applied per draw
+(``render.apply_sensor``), which is what makes 50 noise draws cheap.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import calib
+import estimate
+import render
+from calib._rotation import rodrigues, rotation_angle_deg
+from calib.synthetic import SyntheticCamera, synthetic_views
+
+ROOT = Path(__file__).resolve().parents[1]
+CACHE = ROOT / ".cache" / "bench_calib"
+#: Every hole's aperture stays this far inside the image (detection rejects
+#: blobs cut by the border).
+MARGIN_PX = 10.0
+
+
+@dataclass
+class RenderedView:
+    """One view: its scene, the cached radiance and the truth pose (plate -> camera)."""
+
+    scene: render.Scene
+    radiance: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    tilt_deg: float
+    distance_mm: float
+
+    @property
+    def x_axis_px(self) -> tuple[float, float]:
+        """Image direction of the plate's +x at the grid's centre (what a user
+        knows of the set-up; under perspective it is not ``R[:2, 0]``)."""
+        p = self.scene.plate
+        c = np.array([0.5 * (p.cols - 1) * p.pitch_x_mm, 0.5 * (p.rows - 1) * p.pitch_y_mm, 0.0])
+        h = (np.stack([c, c + [p.pitch_x_mm, 0.0, 0.0]]) @ self.R.T + self.t) @ self.scene.camera.K.T
+        d = h[1, :2] / h[1, 2] - h[0, :2] / h[0, 2]
+        return float(d[0]), float(d[1])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def view_pose(plate: render.PlateSpec, tilt_deg: float, distance_mm: float, phi_deg: float, roll_deg: float) -> render.Pose:
+    """Plate-to-camera pose: :func:`render.look_at_plate` at ``tilt_deg`` and
+    ``distance_mm`` after turning the plate by ``phi_deg`` about its normal
+    through the grid centre, then rolling the camera by ``roll_deg``."""
+    look = render.look_at_plate(plate, render.Pose(), tilt_deg, distance_mm)
+    c = np.array([0.5 * (plate.cols - 1) * plate.pitch_x_mm, 0.5 * (plate.rows - 1) * plate.pitch_y_mm, 0.0])
+    Rp = _rot_z(math.radians(phi_deg))
+    turn = render.Pose.from_matrix(Rp, c - Rp @ c)
+    roll = render.Pose.from_matrix(_rot_z(math.radians(roll_deg)), np.zeros(3))
+    return roll.compose(look.compose(turn))
+
+
+def _fits(scene: render.Scene) -> bool:
+    """Every hole inside the image, and the grid identifiable from the holes'
+    true centres (``estimate.identify_grid`` fails on some views near 60
+    degrees, where it settles on a sheared lattice basis; see the report)."""
+    truth = render.frame_truth(scene, n_points=64)
+    pts = np.concatenate([h.front_boundary_px for h in truth.holes])
+    w, h = scene.camera.width, scene.camera.height
+    if not np.all((pts > MARGIN_PX) & (pts < np.array([w - 1, h - 1]) - MARGIN_PX)):
+        return False
+    view = RenderedView(scene, np.empty(0), scene.plate_to_camera.R, scene.plate_to_camera.t, 0.0, 0.0)
+    centres = np.array([hole.front_boundary_px.mean(0) for hole in truth.holes])
+    try:
+        ids = estimate.identify_grid(centres, scene.plate.rows, scene.plate.cols, x_axis_px=view.x_axis_px).ids
+    except estimate.EstimateError:
+        return False
+    return bool(np.array_equal(ids, np.array([hole.id for hole in truth.holes])))
+
+
+#: How far the back light extends beyond the plate (mm). The default 30 mm
+#: does not cover what a 60-degree view sees through the far holes (the light
+#: is 30 mm behind the plate: an offset of 30 tan 60 = 52 mm), which would cut
+#: those holes' apertures.
+LIGHT_MARGIN_MM = 150.0
+
+
+def base_scene(thickness_mm: float, k1: float = -0.12) -> render.Scene:
+    """The default scene with the plate ``thickness_mm`` thick, k1, a wide light."""
+    scene = render.default_scene(thickness_mm=thickness_mm, distortion=(k1, 0.0, 0.0, 0.0, 0.0))
+    return scene.with_light(back_margin_mm=LIGHT_MARGIN_MM)
+
+
+def draw_scenes(thickness_mm: float, n_views: int, seed: int) -> list[tuple[render.Scene, float, float]]:
+    """``n_views`` scenes (with their tilt and distance) whose holes all fit the
+    image; tilts spread over 10-60 degrees, the rest drawn at random."""
+    rng = np.random.default_rng(seed)
+    base = base_scene(thickness_mm)
+    tilts = np.linspace(10.0, 60.0, n_views)
+    out = []
+    for tilt in tilts:
+        while True:
+            d = rng.uniform(650.0, 900.0)
+            pose = view_pose(base.plate, tilt, d, rng.uniform(0.0, 360.0), rng.uniform(-15.0, 15.0))
+            scene = base.with_camera(pose=pose)
+            if _fits(scene):
+                out.append((scene, float(tilt), float(d)))
+                break
+    return out
+
+
+def _key(scene: render.Scene, spp: int, seed: int, variant: str) -> str:
+    blob = json.dumps({"scene": scene.to_dict(), "spp": spp, "seed": seed, "variant": variant}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def cached_radiance(scene: render.Scene, spp: int, seed: int, variant: str = render.DEFAULT_VARIANT) -> np.ndarray:
+    """The scene's linear radiance, rendered once and then read from the cache."""
+    path = CACHE / f"{_key(scene, spp, seed, variant)}.npz"
+    if path.is_file():
+        return np.load(path)["radiance"]
+    radiance, _ = render.render_radiance(scene, spp, seed, variant)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, radiance=radiance)
+    tmp.replace(path)
+    return radiance
+
+
+def rendered_set(thickness_mm: float, n_views: int = 10, spp: int = 64, seed: int = 5) -> list[RenderedView]:
+    """The rendered views of one plate (see the module docstring)."""
+    views = []
+    for i, (scene, tilt, d) in enumerate(draw_scenes(thickness_mm, n_views, seed)):
+        T = scene.plate_to_camera
+        views.append(RenderedView(scene, cached_radiance(scene, spp, seed * 100 + i), T.R, T.t, tilt, d))
+    return views
+
+
+# --------------------------------------------------------------------------- the rendered-image benchmark
+PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2")
+METHODS = ("opencv_grid", "opencv_ellipses", "conics")
+SEED = 5
+#: Noise draws' sensor seeds start here (the renders used seeds 500-509).
+DRAW_SEED0 = 10_000
+
+
+def truth_values(scene: render.Scene) -> dict:
+    K, d = scene.camera.K, scene.camera.distortion
+    return {"fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2], "k1": d[0], "k2": d[1]}
+
+
+def _errors(K, dist, rvecs, tvecs, views: list[RenderedView], std: dict | None, rms_px: float) -> dict:
+    truth = truth_values(views[0].scene)
+    vals = {"fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2], "k1": dist[0], "k2": dist[1]}
+    out = {p: float(vals[p] - truth[p]) for p in PARAMS}
+    R = np.array([v.R for v in views])
+    t = np.array([v.t for v in views])
+    out["rot_deg"] = rotation_angle_deg(rodrigues(np.asarray(rvecs)), R).tolist()
+    out["t_mm"] = np.linalg.norm(np.asarray(tvecs) - t, axis=1).tolist()
+    out["rms_px"] = float(rms_px)
+    out["std"] = {p: float((std or {}).get(p, float("nan"))) for p in PARAMS}
+    return out
+
+
+def _blob_detector():
+    """OpenCV's blob detector set for bright holes of 20-80 px, elliptic up to 60 deg."""
+    import cv2
+
+    p = cv2.SimpleBlobDetector_Params()
+    p.blobColor = 255
+    p.filterByArea, p.minArea, p.maxArea = True, 100.0, 20000.0
+    p.filterByCircularity = False
+    p.filterByInertia, p.minInertiaRatio = True, 0.2
+    p.filterByConvexity, p.minConvexity = True, 0.9
+    return cv2.SimpleBlobDetector_create(p)
+
+
+def opencv_grid_calibration(images, views: list[RenderedView], our_views: list, plate) -> dict:
+    """``cv2.findCirclesGrid`` + ``cv2.calibrateCamera`` (k1, k2; no tangential,
+    no k3): OpenCV's own pipeline. Each found centre takes the label of the
+    nearest of our identified holes (findCirclesGrid's ordering depends on how
+    it sees the grid). Views where the grid is not found are left out."""
+    import cv2
+
+    det = _blob_detector()
+    obj, img, used = [], [], []
+    for i, (im, ov) in enumerate(zip(images, our_views)):
+        ok, centres = cv2.findCirclesGrid(im, (plate.cols, plate.rows), flags=cv2.CALIB_CB_SYMMETRIC_GRID, blobDetector=det)
+        if not ok:
+            continue
+        c = centres.reshape(-1, 2).astype(np.float64)
+        labels = list(ov.holes)
+        ours = np.array([np.asarray(ov.holes[lab]).mean(0) for lab in labels])
+        near = np.argmin(np.linalg.norm(c[:, None] - ours[None], axis=2), axis=1)
+        if len(set(near.tolist())) != len(c):
+            continue
+        obj.append(plate.hole_centers([labels[j] for j in near]).astype(np.float32).reshape(-1, 1, 3))
+        img.append(c.astype(np.float32).reshape(-1, 1, 2))
+        used.append(i)
+    w, h = images[0].shape[::-1]
+    flags = cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST
+    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-14)
+    rms, K, dist, rv, tv, std_i, _, _ = cv2.calibrateCameraExtended(obj, img, (w, h), None, None, flags=flags, criteria=crit)
+    std = dict(zip(("fx", "fy", "cx", "cy", "k1", "k2"), std_i.ravel()[:6]))
+    e = _errors(K, dist.ravel(), [r.ravel() for r in rv], [t.ravel() for t in tv], [views[i] for i in used], std, rms)
+    e["views_used"] = used
+    return e
+
+
+def one_draw(args) -> dict:
+    """All three calibrations of one noise draw of one plate."""
+    thickness_mm, draw, n_views, spp = args
+    views = rendered_set(thickness_mm, n_views, spp, SEED)
+    plate = calib.Plate(thickness_mm=thickness_mm)
+    images = [render.apply_sensor(v.radiance, v.scene.sensor, DRAW_SEED0 + 100 * draw + i) for i, v in enumerate(views)]
+    t0 = time.perf_counter()
+    ours = calib.views_from_images(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options={"blur_px": 0.0})
+    out = {"draw": draw, "edges_s": time.perf_counter() - t0}
+    out["edge_sigma_px"] = float(np.sqrt(np.mean(np.concatenate([np.asarray(s) ** 2 for v in ours for s in (v.sigmas or {}).values()]))))
+    for m, method in (("opencv_ellipses", "opencv"), ("conics", "conics")):
+        t0 = time.perf_counter()
+        cal = calib.calibrate(ours, plate, model="k1k2", method=method)
+        out[m] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
+        out[m]["seconds"] = time.perf_counter() - t0
+    out["opencv_grid"] = opencv_grid_calibration(images, views, ours, plate)
+    return out
+
+
+def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, n_views: int, spp: int) -> dict:
+    """The synthetic-edge mode on the rendered set's camera and poses: exact
+    apertures, Gaussian noise of the rendered edges' sigma, ~as many points."""
+    views = rendered_set(thickness_mm, n_views, spp, SEED)
+    s = views[0].scene
+    cam = SyntheticCamera(s.camera.K, np.asarray(s.camera.distortion), (s.camera.width, s.camera.height))
+    plate = calib.Plate(thickness_mm=thickness_mm)
+    rv = np.array([cv2_rodrigues(v.R) for v in views])
+    tv = np.array([v.t for v in views])
+    draws = []
+    for d in range(n_draws):
+        sv = synthetic_views(np.random.default_rng(77 + d), plate, cam, rv, tv, sigma_px, 180)
+        cal = calib.calibrate(sv, plate, model="k1k2")
+        draws.append(_errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px))
+    return summarise(draws)
+
+
+def cv2_rodrigues(R: np.ndarray) -> np.ndarray:
+    import cv2
+
+    return cv2.Rodrigues(np.asarray(R, dtype=np.float64))[0].ravel()
+
+
+def summarise(draws: list[dict]) -> dict:
+    """Bias (and its standard error), RMS error, mean reported sigma and their
+    ratio per parameter; pose errors' RMS over views and draws."""
+    s = {}
+    for p in PARAMS:
+        err = np.array([e[p] for e in draws])
+        sd = np.array([e["std"][p] for e in draws])
+        rms = float(np.sqrt(np.mean(err**2)))
+        s[p] = {
+            "bias": float(err.mean()),
+            "bias_se": float(err.std(ddof=1) / np.sqrt(len(err))) if len(err) > 1 else float("nan"),
+            "rms_error": rms,
+            "mean_reported_sigma": float(np.mean(sd)),
+            "ratio_rms_to_sigma": rms / float(np.mean(sd)),
+        }
+    s["rot_deg_rms"] = float(np.sqrt(np.mean(np.concatenate([np.square(e["rot_deg"]) for e in draws]))))
+    s["t_mm_rms"] = float(np.sqrt(np.mean(np.concatenate([np.square(e["t_mm"]) for e in draws]))))
+    s["rot_deg_max"] = float(max(max(e["rot_deg"]) for e in draws))
+    s["t_mm_max"] = float(max(max(e["t_mm"]) for e in draws))
+    s["rms_px_mean"] = float(np.mean([e["rms_px"] for e in draws]))
+    s["n_draws"] = len(draws)
+    return s
+
+
+def print_rendered(T: float, summ: dict, synth: dict, first: dict) -> None:
+    print(f"\n== rendered, plate {T:g} mm, 10 views, 64 spp, ccd_1990, k1 = -0.12 ==")
+    print("draw 0: error (estimate - truth); px, k dimensionless; poses: RMS over views")
+    print(f"{'method':<16}" + "".join(f"{p:>9}" for p in PARAMS) + f"{'rot deg':>9}{'t mm':>8}{'RMS px':>8}")
+    for m in METHODS:
+        e = first[m]
+        print(f"{m:<16}" + "".join(f"{e[p]:>9.4f}" for p in PARAMS)
+              + f"{np.sqrt(np.mean(np.square(e['rot_deg']))):>9.4f}{np.sqrt(np.mean(np.square(e['t_mm']))):>8.3f}{e['rms_px']:>8.4f}")
+    n = summ["conics"]["n_draws"]
+    print(f"over {n} noise draws: bias (se) | RMS error | RMS / mean reported sigma")
+    for m, s in list(summ.items()) + [("synthetic-edges", synth)]:
+        cells = "  ".join(f"{p} {s[p]['bias']:+.4f}({s[p]['bias_se']:.4f})|{s[p]['rms_error']:.4f}|{s[p]['ratio_rms_to_sigma']:.2f}" for p in PARAMS)
+        print(f"{m:<16} {cells}  pose rms {s['rot_deg_rms']:.4f} deg {s['t_mm_rms']:.3f} mm")
+
+
+def floors(summ: dict) -> dict:
+    """The issue's floors on one plate: ours' fx, fy, cx, cy RMS errors 3x below
+    both OpenCV pipelines', and RMS / sigma in 0.7-1.4 for the six parameters."""
+    out = {}
+    for base in ("opencv_grid", "opencv_ellipses"):
+        out[f"3x_better_than_{base}"] = {p: summ[base][p]["rms_error"] / summ["conics"][p]["rms_error"] for p in PARAMS[:4]}
+    out["ratio_rms_to_sigma"] = {p: summ["conics"][p]["ratio_rms_to_sigma"] for p in PARAMS}
+    return out
+
+
+def main_rendered(n_draws: int, jobs: int, n_views: int = 10, spp: int = 64) -> None:
+    from multiprocessing import get_context
+
+    results = {"mode": "rendered", "n_views": n_views, "spp": spp, "n_draws": n_draws, "plates": []}
+    for T in (0.0, 6.0):
+        views = rendered_set(T, n_views, spp, SEED)  # renders (once) before the workers start
+        t0 = time.perf_counter()
+        with get_context("fork").Pool(jobs) as pool:
+            draws = pool.map(one_draw, [(T, d, n_views, spp) for d in range(n_draws)])
+        summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
+        sigma = float(np.mean([d["edge_sigma_px"] for d in draws]))
+        synth = synthetic_same_poses(T, sigma, min(n_draws, 20), n_views, spp)
+        print_rendered(T, summ, synth, draws[0])
+        fl = floors(summ)
+        print("floors:", json.dumps(fl, indent=None, default=lambda x: round(x, 2)))
+        results["plates"].append({
+            "thickness_mm": T,
+            "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
+            "edge_sigma_px": sigma,
+            "seconds": time.perf_counter() - t0,
+            "repeated": summ,
+            "synthetic_same_poses": synth,
+            "floors": fl,
+            "draws": draws,
+        })
+    out = ROOT / "bench" / "results" / "bench_calib_rendered.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(results, indent=1))
+    print(f"\nwrote {out}")
