@@ -30,6 +30,7 @@ from .two_views import TwoViewSolution, circle_pose_two_views, solve_two_views
 # --- ellipse fitting (fit_*.py) -------------------------------------------
 from .ellipse_distance import ellipse_distance
 from .fit import EllipseFit, fit_ellipse
+from .fit_algebraic import fit_algebraic
 from .kcr import conic_vector, kanatani_error, kcr_bound, kcr_centre_bound, kcr_rms
 
 # --- measuring chain (edges, detection, distortion, two-rim, measure) -----

@@ -35,10 +35,11 @@ def as_symmetric_3x3(value, name: str = "conic", rtol: float = 1e-9) -> np.ndarr
     arr = as_finite_array(value, name)
     if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
         raise InvalidInputError(f"{name} must have shape (..., 3, 3), got {arr.shape}")
-    scale = np.max(np.abs(arr), axis=(-2, -1), keepdims=True)
+    scale = np.abs(arr).max(axis=(-2, -1))
     if np.any(scale == 0):
         raise InvalidInputError(f"{name} is the zero matrix")
-    asym = np.abs(arr - np.swapaxes(arr, -1, -2))
+    # only the three off-diagonal pairs can differ: cheaper than |Q - Q^T| on stacks
+    asym = np.maximum.reduce([np.abs(arr[..., i, j] - arr[..., j, i]) for i, j in ((0, 1), (0, 2), (1, 2))])
     if np.any(asym > rtol * scale):
         raise InvalidInputError(f"{name} is not symmetric (max |Q - Q^T| = {asym.max():.3g})")
     return 0.5 * (arr + np.swapaxes(arr, -1, -2))

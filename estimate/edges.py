@@ -70,6 +70,14 @@ class EdgePoints:
         information (their windows or filters overlap): the factor by which a
         fit that treats the points as independent underestimates its
         variances. 1 for independent points.
+    common_gain_px : (N, k) float array or None
+        Shift of each point along its normal (px) per unit error of each of
+        the k grey levels the detector estimated once for the whole boundary
+        (moment: the inside level, the blob-wide outside level, the wall
+        level): noise common to all points, which ``sigma_px`` leaves out.
+        None where the detector has none (gradient).
+    common_sigma : (k,) float array or None
+        Standard deviations of those k level estimates.
     """
 
     xy: np.ndarray
@@ -81,6 +89,8 @@ class EdgePoints:
     n_rejected: int = 0
     profile_sigma_px: float = float("nan")
     points_per_independent: float = 1.0
+    common_gain_px: np.ndarray | None = None
+    common_sigma: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.xy)
@@ -103,6 +113,15 @@ class Levels(NamedTuple):
     outside: float
     sigma_inside: float
     sigma_outside: float
+    n_inside: int = 0
+    n_outside: int = 0
+
+    def sigma_of_levels(self) -> tuple[float, float]:
+        """Standard deviations of the two median levels themselves (a median's
+        is ``sqrt(pi / 2)`` times a mean's, ``sigma / sqrt(n)``); inf without counts."""
+        k = np.sqrt(np.pi / 2)
+        return (k * self.sigma_inside / np.sqrt(self.n_inside) if self.n_inside else np.inf,
+                k * self.sigma_outside / np.sqrt(self.n_outside) if self.n_outside else np.inf)
 
 
 # -- input checks -------------------------------------------------------------
@@ -264,7 +283,7 @@ def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     so = 1.4826 * float(np.median(np.abs(out - lo)))
     if li == lo:
         raise ImageError(f"no contrast across the blob at ({e.cu:.1f}, {e.cv:.1f}): both levels are {li}")
-    return Levels(li, lo, si, so)
+    return Levels(li, lo, si, so, int(ins.size), int(out.size))
 
 
 def fit_coarse_ellipse(xy: np.ndarray) -> Conic:

@@ -239,16 +239,16 @@ def _wall_targets(img, sums, centres, labels, rims, levels, out_level, h):
     ``A_front`` the window's area inside the front rim (its osculating
     circle; the rims come from a first pose fit, to a few 0.01 px) and
     ``L_w`` the mean of the pure wall pixels (:func:`wall_level`). Returns
-    the targets ``A`` (NaN off the back rim) and ``L_w``, or ``(None, nan)``
-    with too few wall pixels.
+    the targets ``A`` (NaN off the back rim), ``L_w``, ``A_front`` and the
+    number of wall pixels, or ``(None, nan, None, n)`` with too few.
     """
     l_wall, n = wall_level(img, rims)
     if n < MIN_WALL_PIXELS:
-        return None, np.nan
+        return None, np.nan, None, n
     a_front = _front_disc_areas(rims, centres, h)
     n_pix = (2 * h + 1) ** 2
     target = _area_ratio(sums - out_level * n_pix - (l_wall - out_level) * a_front, levels.inside - l_wall)
-    return np.where(labels == 1, target, np.nan), l_wall
+    return np.where(labels == 1, target, np.nan), l_wall, a_front, n
 
 
 #: Contrasts (grey levels) below this fraction of the inside level count as none.
@@ -287,9 +287,11 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
     contrast = levels.inside - out_level
     sums = _window_sums(img, centres, h)
     target = _area_ratio(sums - n_pix * out_level, contrast)
+    on_wall, a_front, l_wall, n_wall = np.zeros(len(centres), bool), np.zeros(len(centres)), np.nan, 0
     if rims is not None and local_outside:
-        wall_target, l_wall = _wall_targets(img, sums, centres, labels, rims, levels, out_level, h)
+        wall_target, l_wall, a_f, n_wall = _wall_targets(img, sums, centres, labels, rims, levels, out_level, h)
         if wall_target is not None:
+            a_front = a_f
             on_wall = np.isfinite(wall_target)
             target = np.where(on_wall, wall_target, target)
             contrast = np.where(on_wall, levels.inside - l_wall, contrast)
@@ -310,6 +312,8 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
     var += np.where(n_out > 0, (n_pix - n_out) ** 2 / np.maximum(n_out, 1), 0.0) * levels.sigma_outside**2
     # Dropped windows (no contrast) are excluded by ok; the floor keeps the division finite.
     sigma = np.sqrt(var) / (np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.maximum(slope, 1e-9))
+    gains, level_sigmas = _common_gains(target, contrast, slope, n_pix, n_out, on_wall, a_front, l_wall, n_wall,
+                                        levels)
     xy = centres + d[:, None] * geo.normals
     arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
     per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(centres) / arc
@@ -317,7 +321,42 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
         xy[ok], geo.normals[ok], sigma[ok], "moment",
         (levels.inside, levels.outside), np.zeros(int(ok.sum())), int((~ok).sum()),
         points_per_independent=float(max(per_independent, 1.0)),
+        common_gain_px=gains[ok], common_sigma=level_sigmas,
     )
+
+
+def _common_gains(target, contrast, slope, n_pix, n_out, on_wall, a_front, l_wall, n_wall, levels):
+    """Edge shifts (M, 3) per unit error of the inside, blob-wide outside and
+    wall levels, and those levels' standard deviations (3,).
+
+    With ``A = (S - N L_o) / (L_i - L_o)`` the edge moves by ``dA / slope``:
+    ``dA/dL_i = -A / C``, ``dA/dL_o = -(N - A) / C`` (only windows on the
+    blob-wide outside level; a local level's noise is each window's own and
+    already in ``sigma_px``); on the wall model
+    ``A = (S - N L_o - (L_w - L_o) A_f) / (L_i - L_w)``:
+    ``dA/dL_w = (A - A_f) / C``. One estimate of each level serves every
+    window of the boundary, so its error moves all the points together. The
+    wall level is a mean of ``n_wall`` pixels whose noise is interpolated
+    between the inside and outside pixel variances (photon transfer: the
+    variance is linear in the level).
+    """
+    c = np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.sign(contrast + (contrast == 0))
+    a = np.nan_to_num(target)
+    s = np.maximum(slope, 1e-9)
+    g_in = -a / (c * s)
+    g_out = np.where((n_out == 0) & ~on_wall, -(n_pix - a) / (c * s), 0.0)
+    g_wall = np.where(on_wall, (a - a_front) / (c * s), 0.0)
+    s_in, s_out = levels.sigma_of_levels()
+    s_wall = np.inf
+    if n_wall > 0 and np.isfinite(l_wall):
+        frac = (l_wall - levels.outside) / (levels.inside - levels.outside)
+        var = levels.sigma_outside**2 + frac * (levels.sigma_inside**2 - levels.sigma_outside**2)
+        s_wall = np.sqrt(max(var, 0.0) / n_wall)
+    sig = np.array([s_in, s_out, s_wall])
+    # A level no window depends on contributes nothing; an unknown one (inf) then 0.
+    gains = np.column_stack([g_in, g_out, g_wall])
+    used = np.any(gains != 0, axis=0)
+    return gains, np.where(used & np.isfinite(sig), sig, 0.0)
 
 
 def moment_edges(

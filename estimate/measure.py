@@ -18,6 +18,16 @@ geometry (:class:`estimate.edges.RimPair`: each arc's own normal and
 curvature, and for the moment detector the lit wall beside the back-rim arc
 as its own grey level) and the pose refitted from the last pose.
 
+Branch choice on a thick plate. Each hole's first two-rim fit is refined from
+both closed-form branches; the smaller residual is not a safe choice (the
+first pass's edges are biased by more than the branches' residuals differ:
+on 160 x 120 px renders at 20 deg, 2-3 holes of 6 prefer the wrong one), so
+the branches are chosen together by the plate's coplanarity
+(:func:`estimate.select_coplanar`), and a hole still far from the other
+holes' median normal after its rim passes is refitted from the plate's side
+or rejected (``Measurement.branch_note``, ``Measurement.rejected``; see
+:func:`_choose_thick_branches`).
+
 Noise. Each hole's edge noise ``sigma_px`` is the median of the detector's
 per-point estimates times ``sqrt(points_per_independent)``: the detectors'
 neighbouring points share pixels (``EdgePoints.points_per_independent``), so
@@ -25,9 +35,11 @@ a fit that treats them as independent must inflate its variances by that
 factor. The pose covariance (centre, and normal through two small rotations)
 is the fit's ``s^2 (J^T J)^-1`` at that sigma (the two-rim Jacobian, which
 for a thickness 0 is the single-ellipse pose's): the Cramer-Rao bound for
-the measured edge noise, evaluated at the estimate. It leaves out the noise
-common to all points of a hole (the moment detector's grey-level estimates),
-which moves the radius and so the depth.
+the measured edge noise, evaluated at the estimate; plus the noise common to
+all points of a hole (the moment detector's grey-level estimates, which
+shift all its points together along their normals and so move the radius
+and the depth: ``EdgePoints.common_gain_px``,
+:func:`estimate.two_rim.common_mode_covariance`).
 """
 
 from __future__ import annotations
@@ -48,7 +60,7 @@ from .fit import EllipseFit, fit_ellipse
 from .geometry import Circle
 from .grid import identify_grid
 from .position import circle_pose
-from .two_rim import TwoRimFit, fit_two_rim_pose
+from .two_rim import TwoRimFit, common_mode_covariance, fit_two_rim_pose
 
 
 #: Detector passes on a thick plate that take their geometry from the previous
@@ -176,10 +188,17 @@ def effective_sigma_px(edges: EdgePoints) -> float | None:
     return float(np.median(s) * np.sqrt(max(edges.points_per_independent, 1.0)))
 
 
-def _pose_covariance(two: TwoRimFit) -> tuple[np.ndarray, np.ndarray]:
+def _pose_covariance(two: TwoRimFit, m: "Measurement | None" = None, K=None) -> tuple[np.ndarray, np.ndarray]:
     """Centre (3, 3) and normal (3, 3) covariances from a two-rim fit's
-    parameters (c, alpha, beta): dn = alpha u + beta v."""
+    parameters (c, alpha, beta): dn = alpha u + beta v. With the measurement
+    ``m`` (whose ``used`` points the fit took), plus the detector's
+    common-mode grey-level noise (:func:`estimate.two_rim.common_mode_covariance`;
+    the gains are along the distorted image's normals, which the
+    undistortion turns by far less than a degree across one hole)."""
     cov = two.covariance
+    gains = None if m is None else m.edges.common_gain_px
+    if gains is not None and np.any(m.edges.common_sigma > 0):
+        cov = cov + common_mode_covariance(two, m.edges_undistorted[m.used], K, gains[m.used], m.edges.common_sigma)
     B = two.normal_basis.T  # (3, 2)
     return cov[:3, :3], B @ cov[3:5, 3:5] @ B.T
 
@@ -277,9 +296,8 @@ def _rim_passes(m, image, K, coeffs, r, t, detector, options, start: Circle) -> 
 
 
 def _branch_pairs(ms: list[Measurement]) -> list[tuple[Circle, Circle]]:
-    """Each thick hole's two refined branches (the better-fitting first; the
-    same twice where the other could not be refined or the view is face-on)."""
-    return [(m.two_rim.front, m.two_rim.other_branch or m.two_rim.front) for m in ms]
+    """Each thick hole's two refined branches, the better-fitting first."""
+    return [(m.two_rim.front, m.two_rim.other_branch) for m in ms]
 
 
 def _robust_plate_normal(ms: list[Measurement]) -> np.ndarray:
@@ -311,10 +329,13 @@ def _choose_thick_branches(ms, image, K, coeffs, r, t, detector, options, failur
     it within the limit, or fits much worse, it is kept, flagged in
     ``Measurement.rejected`` and left out of :func:`plate_normal`.
     """
-    if len(ms) >= 2:
-        pick = select_coplanar(_branch_pairs(ms)).branches
-    else:
-        pick = np.zeros(len(ms), int)
+    # Only holes with both branches vote: one with a single branch would drag
+    # the choice to its side whichever that is (the plate's wrong branches are
+    # nearly parallel too); its own branch is then tested as an outlier below.
+    pick = np.zeros(len(ms), int)
+    both = np.array([m.two_rim.other_branch is not None for m in ms], bool)
+    if np.count_nonzero(both) >= 2:
+        pick[both] = select_coplanar(_branch_pairs([m for m, b in zip(ms, both) if b])).branches
     out, first = [], []
     for m, b in zip(ms, pick):
         note = None
@@ -446,9 +467,11 @@ def measure(
     -------
     list of Measurement
         Sorted by hole (row, col). ``selected`` is, on a thick plate, the
-        two-rim pose; on a thin one with two or more holes, each hole's
-        branch of the common normal (:func:`estimate.select_coplanar`); with
-        one thin hole, None.
+        two-rim pose on the plate's branch (``branch_note`` where that is not
+        the hole's own best fit; ``rejected`` where the hole disagrees with
+        the plate on either branch); on a thin one with two or more holes,
+        each hole's branch of the common normal
+        (:func:`estimate.select_coplanar`); with one thin hole, None.
 
     Raises
     ------
@@ -501,11 +524,11 @@ def _with_covariance(m: Measurement, K, r, failures) -> Measurement:
             if failures is not None:
                 failures.append(MeasureFailure(m.blob, f"covariance: {type(exc).__name__}: {exc}"))
             return m
-        cc, nc = _pose_covariance(two)
+        cc, nc = _pose_covariance(two, m, K)
         return replace(m, center_cov_mm2=cc, normal_cov=nc)
     if two is None:
         return m
-    cc, nc = _pose_covariance(two)
+    cc, nc = _pose_covariance(two, m, K)
     return replace(m, center_cov_mm2=cc, normal_cov=nc)
 
 

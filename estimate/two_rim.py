@@ -530,4 +530,41 @@ def _result(best, other, rms, order, pts, Kinv, radius, sigma, distance) -> TwoR
     )
 
 
-__all__ = ["TwoRimFit", "RimSplit", "fit_two_rim_pose", "split_rims", "circle_cone", "rim_conics"]
+def common_mode_covariance(fit: TwoRimFit, points, K, gains, sigmas, distance: Distance = "orthogonal") -> np.ndarray:
+    """Parameter covariance (P, P) from errors common to all points of a fit.
+
+    Each of k common errors (e.g. a grey level the edge detector estimated
+    once for the whole boundary) with standard deviation ``sigmas[j]`` moves
+    every point along its normal by ``gains[:, j]`` per unit error, so it
+    changes the residuals by ``g_j`` together; to first order the fit moves
+    by ``-(J^T J)^-1 J^T g_j``, and the covariance is
+    ``sum_j sigma_j^2 dx_j dx_j^T`` (the errors independent of each other
+    and of the points' own noise, so it adds to :attr:`TwoRimFit.covariance`).
+
+    Parameters
+    ----------
+    fit : TwoRimFit
+        The fit, on exactly ``points``.
+    points : (N, 2) array
+        The points it was fitted to (undistorted pixels).
+    K : (3, 3) array
+        Intrinsics.
+    gains : (N, k) array
+        Shift (px) of each point along its outward normal per unit error.
+    sigmas : (k,) array
+        Standard deviations of the k errors.
+    """
+    pts = as_finite_array(points, "points", (None, 2))
+    g = as_finite_array(gains, "gains", (len(pts), None))
+    sig = as_finite_array(sigmas, "sigmas", (g.shape[1],))
+    u, v = fit.normal_basis
+    w = fit.front.normal - (fit.front.normal @ u) * u - (fit.front.normal @ v) * v
+    chart = _Chart(w / np.linalg.norm(w), u, v, fit.thickness_mm, fit.thickness_sigma_mm is not None)
+    keep = fit.labels != DROPPED
+    _, J = _residuals(fit.params, pts[keep], fit.labels[keep], chart, fit.front.radius,
+                      np.linalg.inv(as_intrinsics(K)), distance)
+    dx = np.linalg.lstsq(J, g[keep] * sig[None, :], rcond=None)[0]  # (P, k)
+    return dx @ dx.T
+
+
+__all__ = ["TwoRimFit", "common_mode_covariance", "RimSplit", "fit_two_rim_pose", "split_rims", "circle_cone", "rim_conics"]

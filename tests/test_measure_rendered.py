@@ -60,9 +60,11 @@ def test_thin_plate_pose_within_its_noise(thin_frame):
         ang = np.rad2deg(np.arccos(np.clip(m.selected.normal @ h.front.normal, -1, 1)))
         dz = m.selected.center[2] - h.front.center[2]
         # sigma_normal_deg is an RMS over two axes (measured 0.17-0.24 deg here):
-        # 4 sigma fails one hole in ~3000. The depth sd (0.4-0.55 mm) leaves out
-        # the common-mode noise of the grey levels, which the bench measures at
-        # about as much again: 6 sigma.
+        # 4 sigma fails one hole in ~3000. The depth sd includes the grey
+        # levels' common-mode noise, but a Monte Carlo over 30 sensor seeds on
+        # this frame's radiance still measures the depth RMS at 2.2x it (2.8x
+        # without the common-mode term; 1.05-1.4x on the 640 x 480 frames of
+        # bench_chain): 6 sigma.
         assert ang < 4 * m.sigma_normal_deg, (m.hole, ang, m.sigma_normal_deg)
         assert abs(dz) < 6 * m.sigma_depth_mm, (m.hole, dz, m.sigma_depth_mm)
     pn = plate_normal(ms)

@@ -5,14 +5,31 @@ import subprocess
 import sys
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
 
-def test_readme_python_blocks_run():
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert blocks, "README has no python example"
-    for code in blocks:
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-        assert out.returncode == 0, out.stderr
-    # the two-view example recovers the radius it was built with
-    assert "12.500000000" in subprocess.run([sys.executable, "-c", blocks[0]], capture_output=True, text=True).stdout
+def _blocks():
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def _run(code, tmp_path):
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_solver_example(tmp_path):
+    stdout = _run(_blocks()[0], tmp_path)
+    assert "12.500000000" in stdout  # the two-view example recovers the radius it was built with
+
+
+def test_render_and_measure_example(tmp_path):
+    stdout = _run(_blocks()[1], tmp_path)
+    assert "(480, 640) uint8" in stdout
+    assert (tmp_path / "out" / "example_frame" / "truth.json").is_file()
+
+
+def test_other_examples_import(tmp_path):
+    for code in _blocks()[2:]:
+        _run(code, tmp_path)

@@ -125,7 +125,17 @@ def test_hypothesis_circles(x, y, z, r, theta, phi):
     got = E.circle_pose(conic, K, r)
     err = min(np.linalg.norm(g.center - truth.center) / np.linalg.norm(center) for g in got)
     nerr = min(np.linalg.norm(g.normal - truth.normal) for g in got)
-    assert err < 1e-8 and nerr < 1e-8  # grazing views (plane near the centre of projection) lose ~1 digit
+    # The documented error model (README, "Precision"): round-off grows as
+    # eps (f / b)^2 with b the minor semi-axis in px; hypothesis also draws
+    # sub-pixel-thin ellipses (1 mm circles at 3 m, 85 degrees), where a
+    # pixel-frame conic holds only that much information about the depth.
+    b = conic.to_ellipse().b
+    tol = 1e-9 + 100 * np.finfo(float).eps * (K[0, 0] / b) ** 2
+    # Within FACE_ON_L2 of the line of sight the two branches are snapped to one
+    # (Case IV): the normal may then be off by up to sqrt(FACE_ON_L2) ~ 3.2e-7 rad.
+    from estimate.cone import FACE_ON_L2
+
+    assert err < tol and nerr < tol + np.sqrt(FACE_ON_L2), (err, nerr, b)
 
 
 def test_spheres_recovered():

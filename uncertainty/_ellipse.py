@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimate import EstimateError
-from estimate.fit_algebraic import fit_algebraic
+from estimate import fit_algebraic
 
 from ._errors import SolverError
 
