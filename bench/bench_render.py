@@ -30,11 +30,14 @@ def timing(spps) -> list[dict]:
     render.render_radiance(scene, spp=1, seed=0, peer=True)
     rows = []
     for spp in spps:
-        t = {}
-        for name, peer in (("custom", False), ("perspective", True)):
-            t0 = time.perf_counter()
-            render.render_radiance(scene, spp=spp, seed=1, peer=peer)
-            t[name] = time.perf_counter() - t0
+        # interleaved repeats, best of each: on a shared machine the minimum is
+        # the least disturbed measurement of either sensor
+        t = {"custom": np.inf, "perspective": np.inf}
+        for _ in range(3 if spp <= 64 else 2):
+            for name, peer in (("custom", False), ("perspective", True)):
+                t0 = time.perf_counter()
+                render.render_radiance(scene, spp=spp, seed=1, peer=peer)
+                t[name] = min(t[name], time.perf_counter() - t0)
         rows.append({"spp": spp, "custom_s": t["custom"], "perspective_s": t["perspective"],
                      "ratio": t["custom"] / t["perspective"], "peak_rss_gib": peak_rss_gib()})
         print(f"{spp:5d} spp  custom {t['custom']:7.2f} s  perspective {t['perspective']:7.2f} s  "
@@ -98,20 +101,33 @@ def photon_transfer(preset: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--timing-only", action="store_true",
+                    help="re-measure the timing table only, keeping the stored edge and PTC results")
     args = ap.parse_args()
+    path = Path(__file__).parent / "results" / "bench_render.json"
     timing_spp = (16, 64) if args.quick else (16, 64, 256)
     edge_spp = (16, 64, 256)
     print("== seconds per 640x480 frame (default scene, llvm_ad_mono) ==")
     t = timing(timing_spp)
+    if args.timing_only:
+        out = json.loads(path.read_text())
+        out.update({"timing": t, "quick": args.quick, "peak_rss_gib": peak_rss_gib()})
+        _write(path, out)
+        return
     print("== edge accuracy of the truth (320x240, fx 950 px, noise-free radiance) ==")
     e = edge_accuracy(edge_spp)
     print("== photon transfer (640x480 flat fields, 10 levels) ==")
     p = [photon_transfer(n) for n in render.SENSOR_PRESETS]
     out = {"quick": args.quick, "timing": t, "edge_accuracy": e, "photon_transfer": p,
            "peak_rss_gib": peak_rss_gib()}
-    path = Path(__file__).parent / "results" / "bench_render.json"
+    _write(path, out)
+
+
+def _write(path: Path, out: dict) -> None:
     path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(out, indent=2))
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(out, indent=2))
+    tmp.replace(path)
     print(f"wrote {path}")
 
 

@@ -52,6 +52,15 @@ from .views import ViewData
 #: rim's image degenerate (the solver then rejects the step).
 _PENALTY = 1e4
 
+#: Displacement (px) of the outermost edge point by the finite-difference step
+#: of a distortion coefficient: 1e5 x the undistortion's tolerance (1e-12
+#: normalised, ~1e-9 px), so its convergence noise is 1e-5 of the difference,
+#: and small enough that the central difference's O(h^2) error is negligible.
+DIST_STEP_PX = 1e-4
+
+#: Power of the normalised radius in each distortion term's displacement.
+_DIST_POWER = {"k1": 3, "k2": 5, "k3": 7, "p1": 2, "p2": 2}
+
 
 @dataclass
 class BundleProblem:
@@ -122,7 +131,16 @@ class BundleProblem:
         f0 = self.residuals(x) if f0 is None else f0
         h = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))
         J = np.zeros((len(f0), self.n_params))
+        dist_steps = self.distortion_steps(x)
         for j in range(self.n_camera):
+            if j in dist_steps:
+                # central difference with a step that moves the outermost point
+                # by DIST_STEP_PX (see distortion_steps)
+                xp, xm = x.copy(), x.copy()
+                xp[j] += dist_steps[j]
+                xm[j] -= dist_steps[j]
+                J[:, j] = (self.residuals(xp) - self.residuals(xm)) / (xp[j] - xm[j])
+                continue
             xj = x.copy()
             xj[j] += h[j]
             J[:, j] = (self.residuals(xj) - f0) / (xj[j] - x[j])
@@ -135,6 +153,26 @@ class BundleProblem:
             step = (xk - x)[cols]
             J[rows, self.n_camera + 6 * g + k] = (self.residuals(xk) - f0) / step[g]
         return J
+
+    def distortion_steps(self, x: np.ndarray) -> dict[int, float]:
+        """Finite-difference step of each free distortion coefficient (index -> step).
+
+        The default relative step ``sqrt(eps) max(1, |x|)`` is far too small
+        for a distortion coefficient: k2 = 1.5e-8 moves a point at the
+        normalised radius 0.15 of a 320 x 240 image by ``k2 r^5`` = 1e-12,
+        which is :data:`estimate.distortion.UNDISTORT_TOL`, so the undistortion
+        returns its input unchanged and the k2 column of the Jacobian was
+        noise (47x off; the LM then rejected every step and stopped where it
+        started). Here each step moves the outermost edge point by
+        :data:`DIST_STEP_PX` pixels: ``h = DIST_STEP_PX / (f r_max^p)`` with
+        ``p`` the power of r of the term (k1: 3, k2: 5, k3: 7, p1, p2: 2).
+        """
+        K, _ = self.model.unpack(x[: self.n_camera])
+        xy = np.linalg.solve(K, np.column_stack([self.data.points, np.ones(len(self.data.points))]).T)[:2].T
+        r_max = max(float(np.max(np.hypot(xy[:, 0], xy[:, 1]))), 1e-3)
+        f = max(abs(K[0, 0]), abs(K[1, 1]))
+        n_intr = len(self.model.intrinsic_names)
+        return {n_intr + i: DIST_STEP_PX / (f * r_max ** _DIST_POWER[name]) for i, name in enumerate(self.model.free_dist)}
 
     def sparsity(self) -> scipy.sparse.csr_matrix:
         """Jacobian structure: every point depends on the camera and its group's pose."""
@@ -185,26 +223,97 @@ class BundleResult:
     nfev: int
     status: int
     message: str
+    #: :func:`gauss_newton_promise` at ``x`` (the stationarity test).
+    gauss_newton_promise: float = 0.0
+
+
+#: Largest relative decrease of the cost that a Gauss-Newton step from a
+#: reported optimum may still promise: at a true minimum ``J^T r = 0`` and
+#: the promise is ~0 (1e-12 to 1e-9 on the test sets); the stuck solve of the
+#: quick Section V-B job (Jacobian column of k2 wrong, every step rejected,
+#: "xtol" at the start) promised 0.98.
+STATIONARY_RTOL = 1e-4
+
+
+def gauss_newton_promise(jacobian: np.ndarray, residuals: np.ndarray) -> float:
+    """Relative cost decrease ``|P_J r|^2 / |r|^2`` a full Gauss-Newton step
+    promises (P_J the projector onto J's column space): 0 where the gradient
+    ``J^T r`` vanishes, 1 where the residuals could all be removed linearly."""
+    r2 = float(residuals @ residuals)
+    if r2 == 0.0:
+        return 0.0
+    D = np.linalg.norm(jacobian, axis=0)
+    D[D == 0] = 1.0
+    U, sv, _ = np.linalg.svd(jacobian / D, full_matrices=False)
+    U = U[:, sv > sv[0] * 1e-12]
+    return float(np.sum((U.T @ residuals) ** 2) / r2)
+
+
+def _least_squares(problem: BundleProblem, x0: np.ndarray, free: np.ndarray, max_nfev: int):
+    """LM over the parameters ``free`` (bool mask), the others held at ``x0``."""
+    def fun(z):
+        x = x0.copy()
+        x[free] = z
+        return problem.residuals(x)
+
+    def jac(z):
+        x = x0.copy()
+        x[free] = z
+        return problem.jacobian(x)[:, free]
+
+    res = scipy.optimize.least_squares(fun, x0[free], jac=jac, x_scale="jac", method="lm",
+                                       ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=max_nfev)
+    x = x0.copy()
+    x[free] = res.x
+    return x, res
 
 
 def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 100) -> BundleResult:
     """Minimise the sum of squared weighted residuals from ``x0``.
 
-    Raises :class:`CalibDidNotConvergeError` when the solver gives up.
+    MINPACK's Levenberg-Marquardt with ``x_scale="jac"``. Its termination
+    tests (``ftol``/``xtol``) also fire when it rejects every step, returning
+    ``x0`` as if converged; so the result is accepted only where it is
+    stationary (:func:`gauss_newton_promise` below :data:`STATIONARY_RTOL`).
+    When it is not, the solve is staged, as Tsai (1987) does in closed form
+    before his nonlinear step: pose and intrinsics with the distortion held,
+    then everything from there.
+
+    Raises
+    ------
+    CalibDidNotConvergeError
+        The solver gave up, ended on a degenerate camera, or ended (also
+        after the staged retry) where a Gauss-Newton step still promised
+        more than :data:`STATIONARY_RTOL` of the cost: never the start
+        value reported as a calibration.
     """
-    res = scipy.optimize.least_squares(
-        problem.residuals,
-        x0,
-        jac=problem.jacobian,
-        x_scale="jac",
-        method="lm",
-        ftol=1e-10,
-        xtol=1e-10,
-        gtol=1e-10,
-        max_nfev=max_nfev,
-    )
+    n = problem.n_params
+    everything = np.ones(n, bool)
+    x, res = _least_squares(problem, x0, everything, max_nfev)
+    stages = ["all parameters"]
+    nfev = int(res.nfev)
+    promise = np.inf
+    if res.status > 0 and not np.any(np.abs(res.fun) >= _PENALTY):
+        promise = gauss_newton_promise(np.asarray(res.jac), res.fun)
+    if not promise < STATIONARY_RTOL and problem.model.free_dist:
+        held = everything.copy()
+        held[len(problem.model.intrinsic_names) : problem.n_camera] = False
+        xa, ra = _least_squares(problem, x0, held, max_nfev)
+        x, res = _least_squares(problem, xa, everything, max_nfev)
+        stages = ["all parameters (not stationary)", "distortion held", "all parameters"]
+        nfev += int(ra.nfev) + int(res.nfev)
+        promise = np.inf
+        if res.status > 0 and not np.any(np.abs(res.fun) >= _PENALTY):
+            promise = gauss_newton_promise(np.asarray(res.jac), res.fun)
     if res.status <= 0:
         raise CalibDidNotConvergeError(f"bundle adjustment failed: {res.message}")
     if np.any(np.abs(res.fun) >= _PENALTY):
         raise CalibDidNotConvergeError("bundle adjustment ended on a degenerate camera (a rim is not imaged as an ellipse)")
-    return BundleResult(res.x, res.fun, np.asarray(res.jac), int(res.nfev), int(res.status), str(res.message))
+    if not promise < STATIONARY_RTOL:
+        moved = "did not move from its start" if np.array_equal(x, x0) else "stopped short of a minimum"
+        raise CalibDidNotConvergeError(
+            f"bundle adjustment {moved} ({res.message}; stages: {', '.join(stages)}): a Gauss-Newton step still "
+            f"promises {promise:.2g} of the cost (> {STATIONARY_RTOL:g}); the initial value may be too far off"
+        )
+    msg = str(res.message) + ("" if len(stages) == 1 else f" (staged: {', '.join(stages)})")
+    return BundleResult(x, res.fun, np.asarray(res.jac), nfev, int(res.status), msg, float(promise))

@@ -166,6 +166,7 @@ def _bundle(data: ViewData, cam: CameraModel, init: InitialCalibration, T: float
             "n_points": int(len(d_px)),
             "nfev": result.nfev,
             "solver": result.message,
+            "gauss_newton_promise": result.gauss_newton_promise,
             "initial": _initial_info(init),
             "plate": data.plate.to_dict(),
         },

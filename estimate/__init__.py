@@ -41,7 +41,7 @@ from .edges import EdgePoints, subpixel_edges
 from .edges_gradient import estimate_blur_px, gradient_edges
 from .edges_moment import moment_edges
 from .grid import GridIdentification, identify_grid
-from .two_rim import RimSplit, TwoRimFit, fit_two_rim_pose, split_rims
+from .two_rim import RimSplit, TwoRimFit, common_mode_covariance, fit_two_rim_pose, split_rims
 from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, PlateNormal, measure, plate_normal
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -307,6 +307,12 @@ def write_section_vb(r: SectionVBResult, out: Path) -> tuple[list[tuple[str, str
         "method": f"calib.calibrate, model {cal.model}, method {cal.method}: one plate pose at stage offsets "
                   f"{list(r.config.stage_offsets_mm)} mm along its normal (Tsai's mono-view non-coplanar set-up)",
         "estimate": cal.camera_values, "std": cal.std, "rms_px": cal.rms_px,
+        "residual_sigma_px": cal.residual_sigma_px,
+        # the start value and the solver's report: a result equal to its start is a failed solve
+        "initial": {k: (None if isinstance(v, float) and not np.isfinite(v) else v)  # the DLT has no rms: null, not NaN
+                    for k, v in (cal.info.get("initial") or {}).items()},
+        "solver": cal.info.get("solver"), "nfev": cal.info.get("nfev"),
+        "gauss_newton_promise": cal.info.get("gauss_newton_promise"),
         "truth": {"fx": truth_cam.fx, "fy": truth_cam.fy, "cx": truth_cam.cx, "cy": truth_cam.cy,
                   "k1": truth_cam.distortion[0], "k2": truth_cam.distortion[1]},
         "cache": r.calib_info,

@@ -112,10 +112,19 @@ def test_quick_job_calibration_and_tilt_sweep_against_truth(quick_run):
     out, _ = quick_run
     d = out / "section_vb"
     cal = json.loads((d / "calibration.json").read_text())
-    est, tru = cal["estimate"], cal["truth"]
-    assert abs(est["fx"] / tru["fx"] - 1) < 0.01 and abs(est["fy"] / tru["fy"] - 1) < 0.01
-    assert abs(est["cx"] - tru["cx"]) < 3 and abs(est["cy"] - tru["cy"]) < 3
-    assert abs(est["k1"] - tru["k1"]) < 0.05
+    est, tru, std = cal["estimate"], cal["truth"], cal["std"]
+    # a calibration, not its DLT start (k1 = 0 there): the k2 Jacobian bug returned the start as converged
+    K0, d0 = np.array(cal["initial"]["camera_matrix"]), np.array(cal["initial"]["distortion_coefficients"])
+    assert abs(est["fx"] - K0[0, 0]) > 1e-6 and abs(est["k1"] - d0[0]) > 0.05, (est, cal["initial"])
+    assert cal["gauss_newton_promise"] < 1e-4, cal["solver"]
+    # against the reported standard deviations: on these frames fx, fy, k1, k2 are within 0.7 sigma,
+    # cx 3.2 sigma and cy 1.6 sigma (1.5 / 1.0 px; the sigmas cover the edge noise only, not the
+    # detector's edge offset at 14 px holes): 4 sigma keeps a margin and rejects the bug (k1 off by 10 sigma)
+    for name in ("fx", "fy", "cx", "cy", "k1", "k2"):
+        assert 0 < std[name] and abs(est[name] - tru[name]) < 4 * std[name], (name, est[name], tru[name], std[name])
+    # and the sigmas themselves are small: 0.2 % of f, 1 px of the principal point, 0.03 of k1
+    assert std["fx"] < 0.002 * tru["fx"] and std["cx"] < 1.0 and std["cy"] < 1.0 and std["k1"] < 0.03, std
+    assert cal["rms_px"] < 0.2, cal["rms_px"]
     sweep = json.loads((d / "tilt_sweep.json").read_text())["summary"]
     assert [s["tilt_deg"] for s in sweep] == [25.0, 40.0]
     for s in sweep:
