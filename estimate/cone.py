@@ -117,8 +117,11 @@ def cone_canonical_form(cones) -> CanonicalCone:
     lambdas = w[..., ::-1]  # lambda1 >= lambda2 > 0 > lambda3
     R = V[..., ::-1]  # columns e1, e2, e3
     # Deterministic signs: each of e1, e3 has its largest-magnitude entry positive.
-    big = np.take_along_axis(R, np.argmax(np.abs(R), axis=-2)[..., None, :], axis=-2)
-    R = R * np.sign(big)
+    R = R.copy()
+    for j in (0, 2):
+        col = R[..., :, j]
+        big = np.take_along_axis(col, np.argmax(np.abs(col), axis=-1)[..., None], axis=-1)
+        col *= np.sign(big)
     R[..., :, 1] = np.cross(R[..., :, 2], R[..., :, 0])  # e2 = e3 x e1: T1 right-handed (after eq. 12)
     return CanonicalCone(lambdas, R)
 
