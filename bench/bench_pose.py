@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import estimate as E  # noqa: E402
+from experiments.store import atomic_write_text  # noqa: E402
 from _solver_helpers import best_branch_errors, random_circles, random_intrinsics  # noqa: E402
 
 
@@ -85,10 +86,7 @@ def main() -> None:
         "numpy": np.__version__, "python": platform.python_version(), "machine": platform.machine(),
     }
     path = Path(__file__).resolve().parent / "results" / "bench_pose.json"
-    path.parent.mkdir(exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=2))
-    tmp.replace(path)
+    atomic_write_text(path, json.dumps(out, indent=2))
     print(f"wrote {path}")
 
 

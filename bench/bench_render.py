@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import render
+from experiments.store import atomic_write_text
 from render.edge_check import edge_offsets_px
 
 
@@ -124,10 +125,7 @@ def main() -> None:
 
 
 def _write(path: Path, out: dict) -> None:
-    path.parent.mkdir(exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=2))
-    tmp.replace(path)
+    atomic_write_text(path, json.dumps(out, indent=2))
     print(f"wrote {path}")
 
 
