@@ -28,12 +28,7 @@ def eigh3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     v = [[np.full(n, float(i == j)) for j in range(3)] for i in range(3)]  # v[row][col]
     scale = sum(x * x for x in a.values())
     tiny = (np.finfo(float).eps ** 2) * scale
-    for _ in range(_MAX_SWEEPS):
-        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
-        if not np.any(off > tiny):
-            break
-        for p, q in ((0, 1), (0, 2), (1, 2)):
-            _rotate(a, v, p, q)
+    _sweep_until_converged(a, v, tiny)
     d = (a[0, 0], a[1, 1], a[2, 2])
     # Ascending order by comparisons on the three diagonals: cheaper than
     # argsort + take_along_axis on the (n, 3, 3) stack (measured 3x).
@@ -50,6 +45,32 @@ def eigh3(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return w.reshape(shape + (3,)), V.reshape(shape + (3, 3))
 
 
+def _sweep_until_converged(a: dict, v: list, tiny: np.ndarray) -> None:
+    """Cyclic Jacobi sweeps, in place, until every matrix's off-diagonal mass
+    is below ``tiny``. Once fewer than half the matrices still need a sweep,
+    the rest continue on that subset only (after 3 sweeps ~25 % of the cones
+    need a 4th: measured)."""
+    for _ in range(_MAX_SWEEPS):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        todo = off > tiny
+        n_todo = int(np.count_nonzero(todo))
+        if n_todo == 0:
+            return
+        if n_todo < 0.5 * todo.size:
+            idx = np.flatnonzero(todo)
+            sub_a = {k: x[idx] for k, x in a.items()}
+            sub_v = [[x[idx] for x in row] for row in v]
+            _sweep_until_converged(sub_a, sub_v, tiny[idx])
+            for k, x in a.items():
+                x[idx] = sub_a[k]
+            for row, sub_row in zip(v, sub_v):
+                for x, sx in zip(row, sub_row):
+                    x[idx] = sx
+            return
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            _rotate(a, v, p, q)
+
+
 def _pick(items, idx: np.ndarray) -> np.ndarray:
     """items[idx[i]][i] for three 1-D arrays ``items`` and an index array."""
     return np.where(idx == 0, items[0], np.where(idx == 1, items[1], items[2]))
@@ -62,12 +83,14 @@ def _rotate(a: dict, v: list, p: int, q: int) -> None:
     d = a[q, q] - a[p, p]
     # t = tan(rotation angle), the smaller root of t^2 + 2 t d / (2 apq) - 1 = 0,
     # written without dividing by apq: apq = 0 gives t = 0, d = 0 gives t = +-1.
-    t = (2.0 * apq) * np.copysign(1.0, d) / (np.abs(d) + np.hypot(d, 2.0 * apq) + 1e-300)
+    # sqrt, not hypot: entries are O(1) (callers pass unit-norm matrices or
+    # small ones), and sqrt is ~3x cheaper on stacks
+    t = (2.0 * apq) * np.copysign(1.0, d) / (np.abs(d) + np.sqrt(d * d + 4.0 * apq * apq) + 1e-300)
     c = 1.0 / np.sqrt(1.0 + t * t)
     s = t * c
     a[p, p] = a[p, p] - t * apq
     a[q, q] = a[q, q] + t * apq
-    a[p, q] = np.zeros_like(apq)
+    a[p, q] = np.zeros_like(apq)  # a fresh array: entries are replaced, never mutated
     rp, rq = (min(r, p), max(r, p)), (min(r, q), max(r, q))
     arp, arq = a[rp], a[rq]
     a[rp] = c * arp - s * arq

@@ -30,8 +30,10 @@ def as_finite_array(value, name: str, shape: tuple[int | None, ...] | None = Non
     return arr
 
 
-def as_symmetric_3x3(value, name: str = "conic", rtol: float = 1e-9) -> np.ndarray:
-    """Return a finite symmetric (..., 3, 3) float64 array or raise."""
+def as_symmetric_3x3(value, name: str = "conic", rtol: float = 1e-9, symmetrize: bool = True) -> np.ndarray:
+    """Return a finite symmetric (..., 3, 3) float64 array or raise. With
+    ``symmetrize=False`` the checked array is returned as given (symmetric to
+    ``rtol``), for callers that read one triangle only."""
     arr = as_finite_array(value, name)
     if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
         raise InvalidInputError(f"{name} must have shape (..., 3, 3), got {arr.shape}")
@@ -42,7 +44,7 @@ def as_symmetric_3x3(value, name: str = "conic", rtol: float = 1e-9) -> np.ndarr
     asym = np.maximum.reduce([np.abs(arr[..., i, j] - arr[..., j, i]) for i, j in ((0, 1), (0, 2), (1, 2))])
     if np.any(asym > rtol * scale):
         raise InvalidInputError(f"{name} is not symmetric (max |Q - Q^T| = {asym.max():.3g})")
-    return 0.5 * (arr + np.swapaxes(arr, -1, -2))
+    return 0.5 * (arr + np.swapaxes(arr, -1, -2)) if symmetrize else arr
 
 
 def as_intrinsics(K, name: str = "K") -> np.ndarray:

@@ -71,19 +71,42 @@ def camera_cones(conics, K) -> np.ndarray:
     unit Frobenius norm, for a stack of image conics (N, 3, 3) or a sequence
     of :class:`~estimate.Conic`. Raises :class:`DegenerateConicError` naming the
     first conic that is not a real ellipse."""
-    Q = conic_stack(conics)
+    # The ellipse test and the cone are scale- and sign-invariant: skip the
+    # conics' own normalisation here (measured: 15 % of circle_poses' time).
+    Q = conic_stack(conics, normalize=False)
     K = as_intrinsics(K)
-    bad = ~ellipse_mask(Q)
-    if np.any(bad):
-        i = int(np.flatnonzero(bad)[0])
-        raise DegenerateConicError(f"conic {i} is not a real ellipse: {Conic(Q[i]).describe()}")
+    # Fast screen: an ellipse has a definite Q[:2, :2]; the rest of the test
+    # (real, not a point or segment) is the cone's signature, checked in
+    # cone_canonical_form. The full test runs only to name a failure.
+    if np.any(Q[:, 0, 0] * Q[:, 1, 1] - Q[:, 0, 1] ** 2 <= 0):
+        _raise_not_ellipse(Q)
     cones = K.T @ Q @ K
     return cones / np.linalg.norm(cones, axis=(-2, -1), keepdims=True)
 
 
-def conic_stack(conics) -> np.ndarray:
-    """Normalised (N, 3, 3) conic matrices from a (3, 3)/(N, 3, 3) array or a
-    sequence of :class:`Conic`."""
+def _raise_not_ellipse(Q: np.ndarray) -> None:
+    """Raise :class:`DegenerateConicError` naming the first conic of the stack
+    that is not a real, non-degenerate ellipse."""
+    bad = ~ellipse_mask(Q)
+    i = int(np.flatnonzero(bad)[0]) if np.any(bad) else 0
+    raise DegenerateConicError(f"conic {i} is not a real ellipse: {Conic(Q[i]).describe()}")
+
+
+def canonical_form_of_ellipses(cones: np.ndarray, conics) -> CanonicalCone:
+    """:func:`cone_canonical_form` of :func:`camera_cones`' output; a cone that is
+    not a real elliptic cone is reported by the image conic it came from."""
+    try:
+        return cone_canonical_form(cones)
+    except DegenerateConicError:
+        Q = conic_stack(conics, normalize=False)
+        if np.all(ellipse_mask(Q)):
+            raise
+        _raise_not_ellipse(Q)
+
+
+def conic_stack(conics, normalize: bool = True) -> np.ndarray:
+    """(N, 3, 3) conic matrices, normalised unless ``normalize`` is False, from
+    a (3, 3)/(N, 3, 3) array or a sequence of :class:`Conic`."""
     from ._validate import as_symmetric_3x3
 
     if isinstance(conics, Conic):
@@ -91,12 +114,14 @@ def conic_stack(conics) -> np.ndarray:
     if isinstance(conics, (list, tuple)) and conics and isinstance(conics[0], Conic):
         Q = np.stack([c.matrix for c in conics])
     else:
-        Q = as_symmetric_3x3(conics, "conics")
+        # unnormalised stacks go to K^T Q K and eigh3, which reads the upper
+        # triangle only: symmetric to 1e-9 is enough, skip the copy
+        Q = as_symmetric_3x3(conics, "conics", symmetrize=normalize)
         if Q.ndim == 2:
             Q = Q[None]
         if Q.ndim != 3:
             raise DegenerateConicError(f"conics must have shape (N, 3, 3), got {Q.shape}")
-    return normalize_conic_matrices(Q)
+    return normalize_conic_matrices(Q) if normalize else Q
 
 
 def cone_canonical_form(cones) -> CanonicalCone:
@@ -115,15 +140,22 @@ def cone_canonical_form(cones) -> CanonicalCone:
     if np.any(~(w[..., 0] < -1e-14 * scale) | ~(w[..., 1] > 1e-14 * scale)):
         raise DegenerateConicError("cone is not a real elliptic cone (eigenvalue signature is not (+, +, -))")
     lambdas = w[..., ::-1]  # lambda1 >= lambda2 > 0 > lambda3
-    R = V[..., ::-1]  # columns e1, e2, e3
-    # Deterministic signs: each of e1, e3 has its largest-magnitude entry positive.
-    R = R.copy()
-    for j in (0, 2):
-        col = R[..., :, j]
-        big = np.take_along_axis(col, np.argmax(np.abs(col), axis=-1)[..., None], axis=-1)
-        col *= np.sign(big)
-    R[..., :, 1] = np.cross(R[..., :, 2], R[..., :, 0])  # e2 = e3 x e1: T1 right-handed (after eq. 12)
+    e1, e3 = _largest_entry_positive(V[..., :, 2]), _largest_entry_positive(V[..., :, 0])
+    # e2 = e3 x e1 (T1 right-handed, after eq. 12); written out: np.cross is slow on stacks
+    e2 = np.stack([e3[..., 1] * e1[..., 2] - e3[..., 2] * e1[..., 1],
+                   e3[..., 2] * e1[..., 0] - e3[..., 0] * e1[..., 2],
+                   e3[..., 0] * e1[..., 1] - e3[..., 1] * e1[..., 0]], axis=-1)
+    R = np.stack([e1, e2, e3], axis=-1)  # columns e1, e2, e3
     return CanonicalCone(lambdas, R)
+
+
+def _largest_entry_positive(v: np.ndarray) -> np.ndarray:
+    """Vectors (..., 3) with the sign that makes their largest-magnitude entry
+    positive: deterministic eigenvector signs."""
+    a = np.abs(v)
+    big = np.where((a[..., 0] >= a[..., 1]) & (a[..., 0] >= a[..., 2]), v[..., 0],
+                   np.where(a[..., 1] >= a[..., 2], v[..., 1], v[..., 2]))
+    return v * np.where(big < 0, -1.0, 1.0)[..., None]
 
 
 def plane_coefficients(lambdas) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ._errors import InvalidInputError
 from ._validate import as_finite_array
-from .cone import camera_cones, cone_canonical_form, plane_coefficients
+from .cone import camera_cones, canonical_form_of_ellipses, plane_coefficients
 from .conic import Conic
 from .geometry import Circle
 
@@ -67,14 +67,16 @@ def circle_poses(conics, K, radius) -> CirclePoses:
     """
     cones = camera_cones(conics, K)
     r = _radii(radius, len(cones))
-    lam, T1 = cone_canonical_form(cones)
+    lam, T1 = canonical_form_of_ellipses(cones, conics)
     l, n, face_on = plane_coefficients(lam)
     l1, l2, l3 = lam[:, 0], lam[:, 1], lam[:, 2]
     e1, e3 = T1[:, :, 0], T1[:, :, 2]
-    s = np.array([1.0, -1.0])[None, :, None]  # branch sign of l
-    normals = s * l[:, None, None] * e1[:, None, :] + n[:, None, None] * e3[:, None, :]
-    k = (r / np.sqrt(-l1 * l3))[:, None, None]
-    centers = k * (s * (l * l3)[:, None, None] * e1[:, None, :] + (n * l1)[:, None, None] * e3[:, None, :])
+    k = r / np.sqrt(-l1 * l3)
+    # branch +l (entry 0) and -l (entry 1): shared and branch-signed parts
+    n_common, n_branch = n[:, None] * e3, l[:, None] * e1
+    c_common, c_branch = (k * n * l1)[:, None] * e3, (k * l * l3)[:, None] * e1
+    normals = np.stack([n_common + n_branch, n_common - n_branch], axis=1)
+    centers = np.stack([c_common + c_branch, c_common - c_branch], axis=1)
     # eq. 41: the sign of p puts the centre in front of the camera.
     centers *= np.sign(centers[..., 2:3])
     # Convention: the normal faces the camera, dot(normal, center) < 0.

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._validate import positive_scalar
-from .cone import camera_cones, cone_canonical_form
+from .cone import camera_cones, canonical_form_of_ellipses
 from .conic import Conic
 from .geometry import Sphere
 
@@ -22,7 +22,7 @@ def sphere_centers(conics, K, radius) -> np.ndarray:
     """Centres (N, 3) of spheres of known ``radius`` (mm) from their outline
     conics (N, 3, 3) in pixels; camera frame, mm."""
     cones = camera_cones(conics, K)
-    lam, T1 = cone_canonical_form(cones)
+    lam, T1 = canonical_form_of_ellipses(cones, conics)
     lam_t = 0.5 * (lam[:, 0] + lam[:, 1])
     dist = np.asarray(radius, dtype=np.float64) * np.sqrt((lam[:, 2] - lam_t) / lam[:, 2])
     axis = T1[:, :, 2]

@@ -100,9 +100,10 @@ def test_vectorised_matches_per_call():
     poses = E.circle_poses(Q, K, radii)
     for i in range(len(Q)):
         a, b = E.circle_pose(E.Conic(Q[i]), K, radii[i])
-        # same arithmetic, but BLAS may block a stack differently from one matrix
-        assert np.allclose(a.center, poses.centers[i, 0], rtol=1e-13, atol=0)
-        assert np.allclose(b.normal, poses.normals[i, 1], rtol=0, atol=1e-13)
+        # batched conics are not rescaled (scale-invariant math), per-call ones are:
+        # round-off differs, well inside the solver's 1e-9 accuracy
+        assert np.allclose(a.center, poses.centers[i, 0], rtol=1e-11, atol=0)
+        assert np.allclose(b.normal, poses.normals[i, 1], rtol=0, atol=1e-11)
 
 
 @settings(max_examples=200, deadline=None, derandomize=True)
