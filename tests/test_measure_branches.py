@@ -16,21 +16,19 @@ import pytest
 import render
 import importlib
 from estimate.edges_moment import _area_ratio
-from estimate.measure import CameraModel, PlateModel, measure, plate_normal
+from estimate.measure import measure, plate_normal
+from _measure_helpers import chain_models, small_plate_scene
 
 # estimate exports a function named measure, which shadows the module as an attribute.
 measure_module = importlib.import_module("estimate.measure")
 
 
 def _scene():
-    s = render.default_scene(tilt_deg=20.0, thickness_mm=6.0).with_plate(rows=2, cols=3)
-    return s.with_tilt(20.0, 864.0).with_camera(width=160, height=120, cx=79.5, cy=59.5, fx=1000.0, fy=1000.0)
+    return small_plate_scene(6.0, 20.0)
 
 
 def _models(s):
-    p = s.plate
-    return (CameraModel(s.camera.K, s.camera.distortion, (s.camera.width, s.camera.height)),
-            PlateModel(p.rows, p.cols, p.pitch_x_mm, p.pitch_y_mm, p.hole_radius_mm, p.thickness_mm))
+    return chain_models(s)
 
 
 @pytest.fixture(scope="module")

@@ -11,20 +11,18 @@ from scipy.spatial import cKDTree
 
 import render
 from estimate import FeatureNotFoundError, ImageError
-from estimate.measure import CameraModel, PlateModel, measure, plate_normal
+from estimate.measure import measure, plate_normal
+from _measure_helpers import chain_models, small_plate_scene
 
 TILT = 20.0
 
 
 def _scene(thickness_mm, tilt=TILT):
-    s = render.default_scene(tilt_deg=tilt, thickness_mm=thickness_mm).with_plate(rows=2, cols=3)
-    return s.with_tilt(tilt, 864.0).with_camera(width=160, height=120, cx=79.5, cy=59.5, fx=1000.0, fy=1000.0)
+    return small_plate_scene(thickness_mm, tilt)
 
 
 def _models(s):
-    p = s.plate
-    return (CameraModel(s.camera.K, s.camera.distortion, (s.camera.width, s.camera.height)),
-            PlateModel(p.rows, p.cols, p.pitch_x_mm, p.pitch_y_mm, p.hole_radius_mm, p.thickness_mm))
+    return chain_models(s)
 
 
 @pytest.fixture(scope="module")
