@@ -15,6 +15,7 @@ of the scene, spp, seed and variant): the sensor noise is re-applied per draw
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -158,6 +159,13 @@ METHODS = ("opencv_grid", "opencv_ellipses", "conics")
 SEED = 5
 #: Noise draws' sensor seeds start here (the renders used seeds 500-509).
 DRAW_SEED0 = 10_000
+#: The moment detector's options: its closed form (a rendered pinhole frame's
+#: 0.1 px blur moves its edges by < 1e-4 px), else the measuring chain's.
+EDGE_OPTIONS = {"blur_px": 0.0}
+#: Arcs of a thick plate's apertures the re-detected edges keep (calib.rims.ARCS):
+#: the front rim's; on the back-rim arc the moment detector is off by
+#: -0.04 to +0.03 px depending on the tilt (see the report), which moved fx by 3 px.
+ARCS = "front"
 
 
 def truth_values(scene: render.Scene) -> dict:
@@ -223,22 +231,43 @@ def opencv_grid_calibration(images, views: list[RenderedView], our_views: list, 
     return e
 
 
+def draw_sensor(sensor, draw: int):
+    """The scene's sensor with its fixed pattern (PRNU, DSNU) drawn afresh for
+    noise draw ``draw``: the per-point sigmas the edge detector reports come
+    from the grey levels' spatial spread, fixed pattern included, so the
+    covariance they feed is only tested where the fixed pattern's errors
+    vary between draws too (same model, same parameters; another seed)."""
+    return dataclasses.replace(sensor, fixed_pattern_seed=int(sensor.fixed_pattern_seed) + 7919 * (draw + 1))
+
+
 def one_draw(args) -> dict:
-    """All three calibrations of one noise draw of one plate."""
+    """All three calibrations of one noise draw of one plate: OpenCV's own
+    circle-grid pipeline, OpenCV on our first edges' ellipse centres, and
+    ours (``calib.calibrate_images``: edges, conic bundle and, on the thick
+    plate, edges again on the calibrated rims)."""
+    from calib.images import calibrate_detected, detect_views, edge_view
+
     thickness_mm, draw, n_views, spp = args
     views = rendered_set(thickness_mm, n_views, spp, SEED)
     plate = calib.Plate(thickness_mm=thickness_mm)
-    images = [render.apply_sensor(v.radiance, v.scene.sensor, DRAW_SEED0 + 100 * draw + i) for i, v in enumerate(views)]
+    images = [render.apply_sensor(v.radiance, draw_sensor(v.scene.sensor, draw), DRAW_SEED0 + 100 * draw + i)
+              for i, v in enumerate(views)]
     t0 = time.perf_counter()
-    ours = calib.views_from_images(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options={"blur_px": 0.0})
+    dets = detect_views(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options=EDGE_OPTIONS)
+    first = [edge_view(d) for d in dets]
     out = {"draw": draw, "edges_s": time.perf_counter() - t0}
-    out["edge_sigma_px"] = float(np.sqrt(np.mean(np.concatenate([np.asarray(s) ** 2 for v in ours for s in (v.sigmas or {}).values()]))))
-    for m, method in (("opencv_ellipses", "opencv"), ("conics", "conics")):
-        t0 = time.perf_counter()
-        cal = calib.calibrate(ours, plate, model="k1k2", method=method)
-        out[m] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
-        out[m]["seconds"] = time.perf_counter() - t0
-    out["opencv_grid"] = opencv_grid_calibration(images, views, ours, plate)
+    out["edge_sigma_px"] = float(np.sqrt(np.mean(np.concatenate([np.asarray(s) ** 2 for v in first for s in (v.sigmas or {}).values()]))))
+    t0 = time.perf_counter()
+    cal = calib.calibrate(first, plate, model="k1k2", method="opencv")
+    out["opencv_ellipses"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
+    out["opencv_ellipses"]["seconds"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cal = calibrate_detected(dets, plate, model="k1k2", arcs=ARCS, first_views=first)
+    out["conics"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
+    out["conics"]["seconds"] = time.perf_counter() - t0
+    out["conics"]["rim_passes"] = cal.info["rim_passes"]
+    out["conics"]["per_view_rms_px"] = cal.per_view_rms_px.tolist()
+    out["opencv_grid"] = opencv_grid_calibration(images, views, first, plate)
     return out
 
 
@@ -314,32 +343,71 @@ def floors(summ: dict) -> dict:
     return out
 
 
-def main_rendered(n_draws: int, jobs: int, n_views: int = 10, spp: int = 64) -> None:
+def _plate_result(T: float, n_views: int, spp: int, draws: list[dict], seconds: float, synth: dict | None) -> dict:
+    views = rendered_set(T, n_views, spp, SEED)
+    summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
+    return {
+        "thickness_mm": T,
+        "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
+        "edge_sigma_px": float(np.mean([d["edge_sigma_px"] for d in draws])),
+        "seconds": seconds,
+        "n_draws": len(draws),
+        "repeated": summ,
+        "synthetic_same_poses": synth,
+        "floors": floors(summ),
+        "draws": draws,
+    }
+
+
+def plate_path(T: float) -> Path:
+    """Per-plate results (written after every draw, so a stopped run keeps its draws)."""
+    return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}.json"
+
+
+def run_rendered_plate(T: float, n_draws: int, jobs: int, n_views: int, spp: int, max_seconds: float) -> dict:
+    """The noise draws of one plate (stopping early, with the draws done, past
+    ``max_seconds``), then the synthetic-edge comparison on the same poses."""
     from multiprocessing import get_context
 
-    results = {"mode": "rendered", "n_views": n_views, "spp": spp, "n_draws": n_draws, "plates": []}
-    for T in (0.0, 6.0):
-        views = rendered_set(T, n_views, spp, SEED)  # renders (once) before the workers start
-        t0 = time.perf_counter()
-        with get_context("fork").Pool(jobs) as pool:
-            draws = pool.map(one_draw, [(T, d, n_views, spp) for d in range(n_draws)])
-        summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
-        sigma = float(np.mean([d["edge_sigma_px"] for d in draws]))
-        synth = synthetic_same_poses(T, sigma, min(n_draws, 20), n_views, spp)
-        print_rendered(T, summ, synth, draws[0])
-        fl = floors(summ)
-        print("floors:", json.dumps(fl, indent=None, default=lambda x: round(x, 2)))
-        results["plates"].append({
-            "thickness_mm": T,
-            "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
-            "edge_sigma_px": sigma,
-            "seconds": time.perf_counter() - t0,
-            "repeated": summ,
-            "synthetic_same_poses": synth,
-            "floors": fl,
-            "draws": draws,
-        })
+    from experiments.store import atomic_write_text
+
+    rendered_set(T, n_views, spp, SEED)  # renders (once) before the workers start
+    t0 = time.perf_counter()
+    args = [(T, d, n_views, spp) for d in range(n_draws)]
+    draws: list[dict] = []
+    with get_context("fork").Pool(jobs) as pool:
+        for d in pool.imap(one_draw, args):
+            draws.append(d)
+            atomic_write_text(plate_path(T), json.dumps(_plate_result(T, n_views, spp, draws, time.perf_counter() - t0, None)))
+            print(f"plate {T:g} mm: draw {len(draws)}/{n_draws} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            if time.perf_counter() - t0 > max_seconds:
+                print(f"plate {T:g} mm: stopping after {len(draws)} draws (--max-seconds {max_seconds:g})", flush=True)
+                pool.terminate()
+                break
+    sigma = float(np.mean([d["edge_sigma_px"] for d in draws]))
+    synth = synthetic_same_poses(T, sigma, min(len(draws), 10), n_views, spp)
+    res = _plate_result(T, n_views, spp, draws, time.perf_counter() - t0, synth)
+    atomic_write_text(plate_path(T), json.dumps(res, indent=1))
+    print_rendered(T, res["repeated"], synth, draws[0])
+    print("floors:", json.dumps(res["floors"], indent=None, default=lambda x: round(x, 2)))
+    return res
+
+
+def merge_plates(n_views: int, spp: int) -> Path:
+    """bench_calib_rendered.json from the per-plate files present."""
+    from experiments.store import atomic_write_text
+
+    plates = [json.loads(plate_path(T).read_text()) for T in (0.0, 6.0) if plate_path(T).is_file()]
+    results = {"mode": "rendered", "n_views": n_views, "spp": spp, "edge_options": EDGE_OPTIONS, "arcs": ARCS,
+               "noise": "temporal noise and the fixed pattern (PRNU, DSNU) drawn afresh per draw; render noise fixed",
+               "n_draws": [p["n_draws"] for p in plates], "plates": plates}
     out = ROOT / "bench" / "results" / "bench_calib_rendered.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(results, indent=1))
-    print(f"\nwrote {out}")
+    atomic_write_text(out, json.dumps(results, indent=1))
+    return out
+
+
+def main_rendered(n_draws: int, jobs: int, n_views: int = 10, spp: int = 64, plates=(0.0, 6.0),
+                  max_seconds: float = float("inf")) -> None:
+    for T in plates:
+        run_rendered_plate(float(T), n_draws, jobs, n_views, spp, max_seconds)
+    print(f"\nwrote {merge_plates(n_views, spp)}")

@@ -10,9 +10,21 @@ iteration and the conic bundle (ours): the errors of fx, fy, cx, cy, k1, k2
 and of the view poses on one set, then over repeated noise draws on fixed
 poses the mean error (bias), the RMS error and the ratio of the RMS error to
 the mean reported standard deviation. Results: bench/results/bench_calib.json.
-A rendered-image mode will join once ``render`` and the edge detector exist.
 
-Usage: ``python bench/bench_calib.py [--quick]``.
+Rendered mode (``--rendered``, ``_calib_renders.py``): 10 Mitsuba views of
+each plate (0 and 6 mm; 640 x 480, fx = 1900 px, k1 = -0.12, 650-900 mm,
+10-60 degrees, 64 spp, the ccd_1990 sensor), the radiance cached, each noise
+draw re-applying the sensor (temporal noise and a fresh fixed pattern);
+OpenCV's own circle-grid pipeline (findCirclesGrid + calibrateCamera), OpenCV
+on our first edges' ellipse centres, and ours (``calib.calibrate_images``'
+chain: edges, the conic bundle, on the 6 mm plate edges again on the
+calibrated rims). Per-plate results are written after every draw
+(bench/results/bench_calib_rendered_T<mm>.json), then merged into
+bench/results/bench_calib_rendered.json.
+
+Usage: ``python bench/bench_calib.py [--quick]`` or
+``python bench/bench_calib.py --rendered [--draws 50] [--jobs 1] [--plates 0 6]
+[--max-seconds S] [--merge]``.
 """
 
 from __future__ import annotations
@@ -101,11 +113,17 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=None)
     ap.add_argument("--rendered", action="store_true", help="the rendered-image mode")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes of the rendered mode")
+    ap.add_argument("--plates", type=float, nargs="+", default=[0.0, 6.0], help="plate thicknesses (mm) of the rendered mode")
+    ap.add_argument("--max-seconds", type=float, default=float("inf"), help="rendered mode: stop a plate's draws after this long")
+    ap.add_argument("--merge", action="store_true", help="rendered mode: only merge the per-plate result files")
     args = ap.parse_args()
     if args.rendered:
-        from _calib_renders import main_rendered
+        from _calib_renders import main_rendered, merge_plates
 
-        main_rendered(args.draws or (4 if args.quick else 50), args.jobs)
+        if args.merge:
+            print(f"wrote {merge_plates(10, 64)}")
+            return
+        main_rendered(args.draws or (4 if args.quick else 50), args.jobs, plates=args.plates, max_seconds=args.max_seconds)
         return
     n_views, ppr, draws = (6, 90, 6) if args.quick else (10, 180, 50)
     draws = args.draws or draws

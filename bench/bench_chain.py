@@ -21,8 +21,10 @@ Floors (issue 4), with the sensor noise: RMS/CRB <= 1.5 for normal and
 depth; at 10-30 deg median normal error <= 0.1 deg and median depth error
 <= 0.3 mm per hole, and the plate normal better than the per-hole median.
 
-Prints the table and writes bench/results/bench_chain.json.
-Run: .venv/bin/python bench/bench_chain.py [--quick]
+Prints the table and writes bench/results/bench_chain.json (atomically; with
+``--merge`` keeping the rows of an earlier run that this one does not redo,
+so the two thicknesses may run separately).
+Run: .venv/bin/python bench/bench_chain.py [--quick] [--thickness 0] [--merge]
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from estimate import EstimateError, circle_pose, select_coplanar  # noqa: E402
 from estimate.conic import Conic  # noqa: E402
 from estimate.distortion import undistort_pixels  # noqa: E402
 from estimate.measure import CameraModel, PlateModel, measure, plate_normal  # noqa: E402
+from experiments.store import atomic_write_text  # noqa: E402
 
 
 def _angle_deg(a, b):
@@ -133,17 +136,43 @@ CONFIGS = [
 ]
 
 
+def _floors_of(rs):
+    ok_crb = all(r["ratio_normal"] <= 1.5 and r["ratio_depth"] <= 1.5 for r in rs)
+    paper = [r for r in rs if r["tilt_deg"] <= 30]
+    ok_paper = all(r["normal_deg_median"] <= 0.1 and r["depth_mm_median"] <= 0.3 for r in paper)
+    ok_plate = all(r.get("plate_normal_deg", np.inf) < r["normal_deg_median"] for r in paper)
+    failing = [f"{r['thickness_mm']:g} mm {r['tilt_deg']:g} deg" for r in rs
+               if r["ratio_normal"] > 1.5 or r["ratio_depth"] > 1.5
+               or (r["tilt_deg"] <= 30 and (r["normal_deg_median"] > 0.1 or r["depth_mm_median"] > 0.3))]
+    return {"rms_within_1.5_crb": ok_crb, "paper_medians": ok_paper, "plate_normal_better": ok_plate,
+            "failing": failing}
+
+
 def floors(results):
-    """The issue's floors over the noisy configurations of our chain."""
+    """The issue's floors over the noisy configurations of our chain: for each
+    detector over all frames, and for each detector and plate thickness
+    (the issue asks for both thicknesses); ``failing`` names the frames
+    that miss a floor."""
     out = {}
     for det in ("moment", "gradient"):
-        rs = [r for r in results if r["config"] == det]
-        ok_crb = all(r["ratio_normal"] <= 1.5 and r["ratio_depth"] <= 1.5 for r in rs)
-        paper = [r for r in rs if r["tilt_deg"] <= 30]
-        ok_paper = all(r["normal_deg_median"] <= 0.1 and r["depth_mm_median"] <= 0.3 for r in paper)
-        ok_plate = all(r.get("plate_normal_deg", np.inf) < r["normal_deg_median"] for r in paper)
-        out[det] = {"rms_within_1.5_crb": ok_crb, "paper_medians": ok_paper, "plate_normal_better": ok_plate}
+        rs = [r for r in results if r["config"] == det and "error" not in r]
+        out[det] = _floors_of(rs)
+        for t in sorted({r["thickness_mm"] for r in rs}):
+            out[f"{det}/{t:g}mm"] = _floors_of([r for r in rs if r["thickness_mm"] == t])
     return out
+
+
+def _merged(path, results):
+    """The rows of an earlier run at ``path`` (if any) that this run did not
+    redo (same thickness, tilt and configuration), then this run's."""
+    try:
+        old = json.loads(Path(path).read_text())["results"]
+    except (OSError, ValueError, KeyError):
+        return results
+    done = {(r["thickness_mm"], r["tilt_deg"], r["config"]) for r in results}
+    keep = [r for r in old if (r["thickness_mm"], r["tilt_deg"], r["config"]) not in done]
+    return sorted(keep + results, key=lambda r: (r["thickness_mm"], r["tilt_deg"],
+                                                 [c["name"] for c in CONFIGS].index(r["config"])))
 
 
 def main(argv=None):
@@ -153,6 +182,8 @@ def main(argv=None):
     ap.add_argument("--spp", type=int, default=None, help="samples per pixel (default 16 quick, 64 full)")
     ap.add_argument("--tilts", type=float, nargs="+", default=None, help="tilts (deg)")
     ap.add_argument("--thickness", type=float, nargs="+", default=[0.0, 6.0], help="plate thicknesses (mm)")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the rows of --out that this run does not redo (e.g. one thickness per run)")
     args = ap.parse_args(argv)
     tilts = args.tilts or ((10.0, 30.0, 60.0) if args.quick else (10.0, 20.0, 30.0, 45.0, 60.0))
     spp = args.spp or (16 if args.quick else 64)
@@ -178,10 +209,13 @@ def main(argv=None):
                       f"{r['depth_mm_median']:7.3f} {r['depth_mm_mean']:7.3f} {r['depth_mm_rms']:7.3f} "
                       f"{r['crb_depth_mm_rms']:6.3f} {r['ratio_depth']:5.2f} {r.get('plate_normal_deg', np.nan):6.3f} "
                       f"{r['seconds']:5.1f} {r['n_reassigned']:2d} {r['n_rejected']:2d}", flush=True)
+    if args.merge:
+        results = _merged(args.out, results)
     ok = floors([r for r in results if "error" not in r])
     print("floors:", json.dumps(ok))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"quick": args.quick, "spp": spp, "results": results, "floors": ok}, indent=1))
+    atomic_write_text(args.out, json.dumps({"quick": args.quick, "spp": spp, "results": results, "floors": ok},
+                                           indent=1))
     print("wrote", args.out)
 
 

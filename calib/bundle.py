@@ -45,7 +45,7 @@ from estimate.distortion import distortion_jacobian, normalized_to_pixels, pixel
 
 from ._errors import CalibDidNotConvergeError
 from ._rotation import rodrigues
-from .model import CameraModel
+from .model import DistortionModel
 from .views import ViewData
 
 #: Residual (in sigmas) returned for every point when a trial step makes a
@@ -67,7 +67,7 @@ class BundleProblem:
     """The data and model of one bundle adjustment."""
 
     data: ViewData
-    model: CameraModel
+    model: DistortionModel
     thickness_mm: float
 
     @property

@@ -26,7 +26,7 @@ from .calibration import Calibration
 from .centres import refine_centres
 from .covariance import parameter_covariance
 from .initial import InitialCalibration, initial_calibration
-from .model import CameraModel
+from .model import DistortionModel
 from .plate import Plate
 from .views import View, ViewData, flatten_views
 
@@ -59,7 +59,7 @@ def _initial_info(init: InitialCalibration) -> dict:
     }
 
 
-def _from_initial(data: ViewData, cam: CameraModel, init: InitialCalibration, method: str) -> Calibration:
+def _from_initial(data: ViewData, cam: DistortionModel, init: InitialCalibration, method: str) -> Calibration:
     """A Calibration holding OpenCV's result (the baseline, or the centre method)."""
     names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]
     std = init.opencv_std if init.opencv_std is not None else np.full(9, np.nan)
@@ -86,7 +86,7 @@ def _from_initial(data: ViewData, cam: CameraModel, init: InitialCalibration, me
 def calibrate_from_edges(
     views: list[View],
     plate: "Plate | dict | str",
-    model: "str | CameraModel" = "k1k2",
+    model: "str | DistortionModel" = "k1k2",
     method: str = "conics",
     thickness_mm: float | None = None,
     max_nfev: int = 100,
@@ -121,7 +121,7 @@ def calibrate_from_edges(
     workshops); OpenCV issue #7030 (ellipse centres vs projected circle centres).
     """
     plate = Plate.from_spec(plate)
-    cam = CameraModel.parse(model)
+    cam = DistortionModel.parse(model)
     if method not in METHODS:
         raise InvalidCalibInputError(f"unknown method {method!r}; known: {METHODS}")
     T = plate.thickness_mm if thickness_mm is None else float(thickness_mm)
@@ -138,11 +138,11 @@ def calibrate_from_edges(
     return _bundle(data, cam, init, T, max_nfev)
 
 
-def _bundle(data: ViewData, cam: CameraModel, init: InitialCalibration, T: float, max_nfev: int) -> Calibration:
+def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: float, max_nfev: int) -> Calibration:
     problem = BundleProblem(data, cam, T)
     result = refine(problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs), max_nfev=max_nfev)
     names = list(cam.camera_names) + _pose_names(data.n_groups)
-    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data.point_per_independent)
+    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data)
     K, dist, rv, tv = problem.unpack(result.x)
     vr, vt = _view_poses(data, rv, tv)
     d_px = problem.signed_distances_px(result.x)
@@ -173,7 +173,7 @@ def _bundle(data: ViewData, cam: CameraModel, init: InitialCalibration, T: float
     )
 
 
-def calibrate(views, plate, model: "str | CameraModel" = "k1k2", **kw) -> Calibration:
+def calibrate(views, plate, model: "str | DistortionModel" = "k1k2", **kw) -> Calibration:
     """Calibrate from views of the plate: :class:`calib.View` edge views go to
     :func:`calibrate_from_edges`, images (2-D arrays) to
     :func:`calib.calibrate_images`. Keyword arguments pass through."""

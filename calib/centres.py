@@ -21,7 +21,7 @@ from estimate.distortion import distort_pixels
 
 from ._rotation import rodrigues
 from .initial import InitialCalibration, _from_opencv, conic_center, ellipse_centres, fit_ellipse_direct
-from .model import CameraModel
+from .model import DistortionModel
 from .synthetic import aperture_edge_points
 from .views import ViewData
 
@@ -44,7 +44,7 @@ def predicted_centre_offsets(data: ViewData, cal: InitialCalibration, thickness_
     return out
 
 
-def refine_centres(data: ViewData, model: CameraModel, thickness_mm: float, iterations: int = 6) -> InitialCalibration:
+def refine_centres(data: ViewData, model: DistortionModel, thickness_mm: float, iterations: int = 6) -> InitialCalibration:
     """``cv2.calibrateCamera`` on centres corrected by :func:`predicted_centre_offsets`,
     iterated ``iterations`` times from the uncorrected calibration."""
     measured = ellipse_centres(data)

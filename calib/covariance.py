@@ -1,18 +1,43 @@
 """The parameter covariance of a least-squares calibration.
 
-First-order (Gauss-Newton) covariance at the optimum: ``Sigma = s^2 (J^T J)^-1``
-with J the Jacobian of the weighted residuals and ``s^2 = |r|^2 / (m - n)`` the
-residual variance (m residuals, n parameters), i.e. the per-point sigmas are
-trusted up to one common scale estimated from the fit (Hartley & Zisserman
-2003, Sec. 5.2; Zhang 2000, Sec. 3.4 for its use in calibration). Subpixel
-edge points are not independent: a moment window spans several neighbouring
-points, so with ``k`` points per independent one each point carries ``1/k`` of
-the information a lone point would: ``Sigma = s^2 (J^T diag(1/k) J)^-1``
-(``s^2`` still from the residuals, which estimate the per-point variance
-either way; the sandwich form for correlation of ``k`` neighbours, to first
-order). It leaves out: correlated or non-Gaussian edge noise, errors of the plate's geometry
-(pitch, radius, thickness), and model error (e.g. distortion terms not in the
-model); ``bench/bench_calib.py`` checks it against repeated noise draws.
+First-order (Gauss-Newton) covariance at the optimum. With J the Jacobian of
+the weighted residuals ``r_i = d_i / sigma_i`` (m residuals, n parameters),
+``H = J^T J`` and ``s^2 = |r|^2 / (m - n)`` the residual variance (the
+per-point sigmas trusted up to one common scale estimated from the fit;
+Hartley & Zisserman 2003, Sec. 5.2; Zhang 2000, Sec. 3.4), the covariance of
+a least-squares estimate under residuals of correlation ``R`` is the
+sandwich
+
+    Sigma = s^2 H^-1 (J^T R J) H^-1
+
+(Seber & Wild 1989, Sec. 2.1.4), ``s^2 H^-1`` for independent residuals.
+Subpixel edge points are not independent, for two reasons, both in ``R``:
+
+* Window overlap. A moment-detector point is the window sum of a
+  ``w x w`` square of pixels (``w = 2 half_width + 1``); two windows whose
+  centres differ by ``(du, dv)`` share ``(w - |du|)(w - |dv|)`` pixels, so
+  (for roughly uniform pixel noise) their errors correlate by
+  ``rho = (1 - |du|/w)+ (1 - |dv|/w)+``, with ``(du, dv)`` taken as the edge
+  points' own offset (both lie on the boundary). Measured on the rendered
+  thin-plate views of ``bench/bench_calib.py`` over 10 sensor-noise draws,
+  the hole-centre modes' variance is 6.0-6.4 times (w = 9) and 3.8-4.4
+  times (w = 5) the independent points' value; this model gives 7.1-7.3 and
+  4.3-4.4. ``estimate.EdgePoints.points_per_independent`` (11 and 6 there:
+  the window's whole span along the boundary, the worst case) is still used,
+  as ``R = diag(k)``, for holes without a window size (e.g. the gradient
+  detector or a caller's own points).
+* Common grey levels. Each hole's inside, outside and wall levels are
+  estimated once and shift all its points together, point i by ``g_ik``
+  px per unit error of level k (``estimate.EdgePoints.common_gain_px``,
+  standard deviations ``common_sigma``): ``R += (G / sigma) S^2 (G / sigma)^T``
+  per hole, a radius-like mode the window model leaves out (measured:
+  23 times the independent variance for the mean offset, the overlap
+  model 7).
+
+It leaves out: fixed-pattern or renderer noise that is not in the points'
+sigmas, errors of the plate's geometry (pitch, radius, thickness), and model
+error (e.g. distortion terms not in the model); ``bench/bench_calib.py``
+checks it against repeated noise draws.
 """
 
 from __future__ import annotations
@@ -27,23 +52,50 @@ from ._errors import DegenerateViewsError
 RCOND_MIN = 1e-14
 
 
+def window_correlation(points: np.ndarray, window_px: float) -> np.ndarray:
+    """Correlation (n, n) of the errors of edge points (n, 2) measured in
+    ``window_px``-wide square windows centred near them: the windows' shared
+    fraction of pixels (module docstring)."""
+    d = np.abs(points[:, None, :] - points[None, :, :]) / window_px
+    return np.clip(1.0 - d[..., 0], 0.0, None) * np.clip(1.0 - d[..., 1], 0.0, None)
+
+
+def correlated_information(J: np.ndarray, data) -> np.ndarray:
+    """``J^T R J`` (n, n) for the weighted-residual Jacobian J (M, n) of the
+    points of ``data`` (:class:`calib.views.ViewData`), with R from the
+    window overlap, ``points_per_independent`` and the common-level noise
+    (module docstring)."""
+    J = J.toarray() if scipy.sparse.issparse(J) else np.asarray(J)
+    windows = data.hole_window_px if data.hole_window_px is not None else np.zeros(len(data.hole_slices))
+    diag = ~(windows > 0)[data.point_hole]
+    Jd = J[diag] * np.sqrt(data.point_per_independent[diag])[:, None]
+    B = Jd.T @ Jd
+    for h in np.flatnonzero(windows > 0):
+        s = data.hole_slices[h]
+        Jh = J[s]
+        B += Jh.T @ (window_correlation(data.points[s], windows[h]) @ Jh)
+    if data.point_common_gain is not None:
+        # (G / sigma) S per point and level, then per hole (J_h^T a)(a^T J_h)
+        A = data.point_common_gain / data.point_sigma[:, None] * data.hole_common_sigma[data.point_hole]
+        for s in data.hole_slices:
+            P = J[s].T @ A[s]  # (n, k)
+            B += P @ P.T
+    return B
+
+
 def parameter_covariance(
     jacobian: "scipy.sparse.spmatrix | np.ndarray",
     residuals: np.ndarray,
     names: list[str],
-    points_per_independent: np.ndarray | None = None,
+    data=None,
 ) -> tuple[np.ndarray, float]:
     """``(Sigma, s2)``: the covariance (n, n) of the parameters and the residual
-    variance; ``points_per_independent`` (m,) the correlation factor k of each
-    residual (module docstring; default 1). Raises :class:`DegenerateViewsError`
-    naming the worst-determined parameter when ``J^T J`` is (numerically) singular."""
+    variance; with ``data`` (:class:`calib.views.ViewData`) the sandwich for
+    its points' correlation, else independent residuals (module docstring).
+    Raises :class:`DegenerateViewsError` naming the worst-determined parameter
+    when ``J^T J`` is (numerically) singular."""
     J = jacobian
-    if points_per_independent is not None:
-        w = 1.0 / np.sqrt(np.asarray(points_per_independent, dtype=np.float64))
-        Jw = J.multiply(w[:, None]).tocsr() if scipy.sparse.issparse(J) else J * w[:, None]
-    else:
-        Jw = J
-    JTJ = (Jw.T @ Jw).toarray() if scipy.sparse.issparse(J) else Jw.T @ Jw
+    JTJ = (J.T @ J).toarray() if scipy.sparse.issparse(J) else J.T @ J
     m, n = J.shape
     if m <= n:
         raise DegenerateViewsError(f"{m} residuals for {n} parameters: the calibration is not determined")
@@ -56,5 +108,9 @@ def parameter_covariance(
     if w[0] < RCOND_MIN * w[-1]:
         worst = names[int(np.argmax(np.abs(V[:, 0])))]
         raise DegenerateViewsError(f"the views do not determine the parameters (rcond {w[0] / w[-1]:.1e}); worst: {worst}")
-    Ninv = (V / w) @ V.T
-    return s2 * Ninv / np.outer(dscale, dscale), s2
+    Hinv = ((V / w) @ V.T) / np.outer(dscale, dscale)
+    if data is None:
+        return s2 * Hinv, s2
+    B = correlated_information(J, data)
+    cov = Hinv @ B @ Hinv
+    return s2 * 0.5 * (cov + cov.T), s2

@@ -10,13 +10,19 @@ pixels), then the core (:func:`calib.calibrate_from_edges`). The moment
 detector gets the options the measuring chain gives it
 (``estimate.measure``): the image's own blur, and local outside levels on a
 thick plate, whose lit hole walls make the outside level vary around a hole.
-Each hole's ``points_per_independent`` (neighbouring moment windows share
-pixels) goes into its :class:`calib.View`, so the covariance counts the
-information of correlated points once (``covariance.py``).
+Each hole's noise model goes into its :class:`calib.View` for the
+covariance (``covariance.py``): the moment window's size (neighbouring
+windows share pixels, so their points' errors are correlated), the
+detector's ``points_per_independent`` and its common grey-level gains.
+
+On a thick plate the edges are then detected again on the rims the
+calibration predicts (:func:`calibrate_detected`, ``rims.py``) and the
+calibration repeated: the measuring chain's rim passes, for all holes at once.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -68,6 +74,90 @@ def _edge_options(img: np.ndarray, blobs, edge_method: str, thickness_mm: float,
     return options
 
 
+@dataclass
+class DetectedView:
+    """One image's identified holes: the image, each hole's blob (its coarse
+    ellipse and grey levels) by (row, col), the detector's options."""
+
+    image: np.ndarray
+    blobs: dict
+    options: dict
+    name: str = ""
+
+
+def detect_view(
+    image: np.ndarray,
+    plate: Plate,
+    name: str = "",
+    edge_method: str = "moment",
+    x_axis_px=(1.0, 0.0),
+    edge_options: dict | None = None,
+) -> DetectedView:
+    """Detect and identify the holes of one image (``estimate.detect_holes``,
+    ``estimate.identify_grid``) and set the edge detector's options
+    (:func:`_edge_options`). Raises :class:`UnidentifiedHolesError` as
+    :func:`view_from_image`."""
+    img = np.asarray(image)
+    n = plate.rows * plate.cols
+    try:
+        det = estimate.detect_holes(img, expected_count=n)
+        gid = estimate.identify_grid(det, plate.rows, plate.cols, x_axis_px=tuple(float(x) for x in x_axis_px))
+    except estimate.EstimateError as exc:
+        raise UnidentifiedHolesError(f"{name}: the plate's holes cannot be identified: {exc}") from exc
+    if gid.offset_ambiguous:
+        raise UnidentifiedHolesError(
+            f"{name}: fewer rows or columns of holes than the plate's {plate.rows} x {plate.cols} are visible; which hole is which is ambiguous"
+        )
+    options = _edge_options(img, det.blobs, edge_method, plate.thickness_mm, edge_options)
+    blobs = {(int(r), int(c)): b for b, (r, c) in zip(det.blobs, np.asarray(gid.ids)) if r >= 0}
+    return DetectedView(img, blobs, options, name)
+
+
+def edge_view(det: DetectedView, edge_method: str = "moment", rims: dict | None = None, arcs: str = "front") -> View:
+    """The :class:`View` of a detected image: each hole's subpixel edges
+    (``estimate.subpixel_edges`` with ``det.options``), on its coarse ellipse
+    or, with ``rims`` ((row, col) -> :class:`estimate.RimPair`, distorted
+    pixels), on the rims' aperture, less the points whose detector support
+    reaches a corner of it (:func:`calib.rims.corner_mask`) and, with
+    ``arcs="front"``, less the back-rim arc's points (:func:`calib.rims.front_arc_mask`)."""
+    from .rims import ARCS, corner_mask, front_arc_mask, support_radius_px
+
+    if arcs not in ARCS:
+        raise InvalidCalibInputError(f"arcs must be one of {ARCS}, got {arcs!r}")
+
+    holes, sigmas, per_independent, windows, gains, level_sigmas = {}, {}, {}, {}, {}, {}
+    radius = support_radius_px(edge_method, det.options)
+    for lab, blob in det.blobs.items():
+        kw = dict(det.options)
+        if rims is not None and lab in rims:
+            kw["rims"] = rims[lab]
+        try:
+            edges = estimate.subpixel_edges(det.image, blob, method=edge_method, **kw)
+        except estimate.EstimateError as exc:
+            raise UnidentifiedHolesError(f"{det.name}: hole {lab}: no edge: {exc}") from exc
+        keep = np.ones(len(edges.xy), bool)
+        if "rims" in kw:
+            keep = corner_mask(np.asarray(edges.xy), kw["rims"], radius)
+            if arcs == "front":
+                keep &= front_arc_mask(np.asarray(edges.xy), kw["rims"])
+        holes[lab], sigmas[lab] = np.asarray(edges.xy)[keep], np.asarray(edges.sigma_px)[keep]
+        per_independent[lab] = max(float(edges.points_per_independent), 1.0)
+        if edge_method == "moment":
+            windows[lab] = 2.0 * int(det.options.get("half_width", 4)) + 1.0
+        if edges.common_gain_px is not None and edges.common_sigma is not None:
+            gains[lab], level_sigmas[lab] = np.asarray(edges.common_gain_px)[keep], np.asarray(edges.common_sigma)
+    h, w = det.image.shape
+    good = all(np.all(np.isfinite(s) & (s > 0)) for s in sigmas.values())
+    # A noise-free image gives zero sigmas: weight its points equally (the
+    # covariance is scaled by the fitted residual variance either way), and
+    # then no common-level noise either.
+    return View(
+        holes, (w, h), sigmas=sigmas if good else None, name=det.name, points_per_independent=per_independent,
+        window_px=windows or None, common_gain_px=gains if good and gains else None,
+        common_sigma=level_sigmas if good and gains else None,
+    )
+
+
 def view_from_image(
     image: np.ndarray,
     plate: Plate,
@@ -101,34 +191,7 @@ def view_from_image(
         The grid cannot be identified or its offset on the plate is ambiguous
         (whole border rows or columns missing), or a hole has no edge.
     """
-    img = np.asarray(image)
-    n = plate.rows * plate.cols
-    try:
-        det = estimate.detect_holes(img, expected_count=n)
-        gid = estimate.identify_grid(det, plate.rows, plate.cols, x_axis_px=tuple(float(x) for x in x_axis_px))
-    except estimate.EstimateError as exc:
-        raise UnidentifiedHolesError(f"{name}: the plate's holes cannot be identified: {exc}") from exc
-    if gid.offset_ambiguous:
-        raise UnidentifiedHolesError(
-            f"{name}: fewer rows or columns of holes than the plate's {plate.rows} x {plate.cols} are visible; which hole is which is ambiguous"
-        )
-    options = _edge_options(img, det.blobs, edge_method, plate.thickness_mm, edge_options)
-    holes, sigmas, per_independent = {}, {}, {}
-    for blob, (r, c) in zip(det.blobs, np.asarray(gid.ids)):
-        if r < 0:
-            continue
-        try:
-            edges = estimate.subpixel_edges(img, blob, method=edge_method, **options)
-        except estimate.EstimateError as exc:
-            raise UnidentifiedHolesError(f"{name}: hole ({r}, {c}): no edge: {exc}") from exc
-        lab = (int(r), int(c))
-        holes[lab], sigmas[lab] = np.asarray(edges.xy), np.asarray(edges.sigma_px)
-        per_independent[lab] = max(float(edges.points_per_independent), 1.0)
-    h, w = img.shape
-    good = all(np.all(np.isfinite(s) & (s > 0)) for s in sigmas.values())
-    # A noise-free image gives zero sigmas: weight its points equally (the
-    # covariance is scaled by the fitted residual variance either way).
-    return View(holes, (w, h), sigmas=sigmas if good else None, name=name, points_per_independent=per_independent)
+    return edge_view(detect_view(image, plate, name, edge_method, x_axis_px, edge_options), edge_method)
 
 
 def _x_axes(x_axis_px, n: int) -> list:
@@ -139,6 +202,26 @@ def _x_axes(x_axis_px, n: int) -> list:
     if a.shape != (n, 2) or not np.all(np.isfinite(a)):
         raise InvalidCalibInputError(f"x_axis_px must be one (du, dv) or one per image ({n}, 2), got shape {a.shape}")
     return list(a)
+
+
+def detect_views(
+    images: Iterable[np.ndarray],
+    plate: Plate,
+    names: Sequence[str] | None = None,
+    edge_method: str = "moment",
+    progress=None,
+    x_axis_px=None,
+    edge_options: dict | None = None,
+) -> list[DetectedView]:
+    """:func:`detect_view` for each image, after checking they share one size
+    (arguments as :func:`views_from_images`)."""
+    images = [np.asarray(im) for im in images]
+    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
+    _check_sizes(images, names)
+    it = zip(images, names, _x_axes(x_axis_px, len(images)))
+    if progress is not None:
+        it = progress(it, total=len(images), desc="detecting holes", unit="image")
+    return [detect_view(im, plate, nm, edge_method, ax, edge_options) for im, nm, ax in it]
 
 
 def views_from_images(
@@ -154,13 +237,62 @@ def views_from_images(
     ``progress`` optionally wraps the iteration (e.g. ``tqdm.tqdm``);
     ``x_axis_px`` is one (du, dv) for every image or one per image (default +u);
     ``edge_options`` as :func:`view_from_image`."""
-    images = [np.asarray(im) for im in images]
-    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
-    _check_sizes(images, names)
-    it = zip(images, names, _x_axes(x_axis_px, len(images)))
-    if progress is not None:
-        it = progress(it, total=len(images), desc="measuring holes", unit="image")
-    return [view_from_image(im, plate, nm, edge_method, ax, edge_options) for im, nm, ax in it]
+    dets = detect_views(images, plate, names, edge_method, progress, x_axis_px, edge_options)
+    return [edge_view(d, edge_method) for d in dets]
+
+
+def calibrate_detected(
+    dets: Sequence[DetectedView],
+    plate: Plate,
+    model: str = "k1k2",
+    edge_method: str = "moment",
+    rim_passes: int | None = None,
+    thickness_mm: float | None = None,
+    arcs: str = "front",
+    first_views: Sequence[View] | None = None,
+    **kw,
+) -> Calibration:
+    """Calibrate from detected images, alternating edge detection and
+    calibration (``calib/rims.py``): edges on each hole's coarse ellipse,
+    calibrate, then ``rim_passes`` times (default :data:`calib.rims.RIM_PASSES`
+    on a thick plate, 0 on a thin one) edges on the rims the calibration
+    predicts, corners dropped, and calibrate again. ``thickness_mm`` (default
+    the plate's) is the two-rim model's, for the bundle and the rims alike;
+    ``first_views`` are the first edges if the caller has them (``edge_view``
+    of each of ``dets``); keyword arguments go to
+    :func:`calib.calibrate_from_edges`. The result's
+    ``info["rim_passes"]`` lists each pass's fx, fy, cx, cy and RMS residual."""
+    from .calibrate import calibrate_from_edges
+    from .rims import RIM_PASSES, predicted_rims
+
+    T = plate.thickness_mm if thickness_mm is None else float(thickness_mm)
+    # The rims come from the bundle's poses; the OpenCV baseline and the
+    # centre method keep their own (first) edges unless asked.
+    default = RIM_PASSES if T > 0 and kw.get("method", "conics") == "conics" else 0
+    n_pass = default if rim_passes is None else int(rim_passes)
+    if n_pass < 0:
+        raise InvalidCalibInputError(f"rim_passes must be >= 0, got {rim_passes}")
+    views = list(first_views) if first_views is not None else [edge_view(d, edge_method) for d in dets]
+    if len(views) != len(dets):
+        raise InvalidCalibInputError(f"{len(views)} first views for {len(dets)} detected images")
+    cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, **kw)
+    history = [_pass_summary(cal)]
+    for _ in range(n_pass):
+        views = []
+        for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs):
+            labels = list(d.blobs)
+            rims = predicted_rims(cal.K, cal.dist_coeffs, rv, tv, plate, labels, T)
+            views.append(edge_view(d, edge_method, dict(zip(labels, rims)), arcs))
+        cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, **kw)
+        history.append(_pass_summary(cal))
+    cal.info["rim_passes"] = history
+    cal.info["edge_method"] = edge_method
+    cal.info["arcs"] = arcs if n_pass else "all (no rim pass)"
+    return cal
+
+
+def _pass_summary(cal: Calibration) -> dict:
+    return {**{k: float(v) for k, v in cal.camera_values.items()}, "rms_px": float(cal.rms_px)}
 
 
 def calibrate_images(
@@ -171,13 +303,17 @@ def calibrate_images(
     edge_method: str = "moment",
     progress=None,
     x_axis_px=None,
+    edge_options: dict | None = None,
+    rim_passes: int | None = None,
+    arcs: str = "front",
     **kw,
 ) -> Calibration:
-    """Calibrate from grey-level images of the back-lit plate (see the module
-    docstring; ``x_axis_px`` as :func:`views_from_images`); keyword arguments
+    """Calibrate from grey-level images of the back-lit plate: detect and
+    identify the holes (:func:`detect_views`; ``x_axis_px`` and
+    ``edge_options`` as :func:`views_from_images`), then
+    :func:`calibrate_detected` (edges, calibration, and on a thick plate
+    ``rim_passes`` re-detections on the calibrated rims); keyword arguments
     go to :func:`calib.calibrate_from_edges`."""
-    from .calibrate import calibrate_from_edges
-
     plate = Plate.from_spec(plate)
-    views = views_from_images(images, plate, names, edge_method, progress, x_axis_px)
-    return calibrate_from_edges(views, plate, model=model, **kw)
+    dets = detect_views(images, plate, names, edge_method, progress, x_axis_px, edge_options)
+    return calibrate_detected(dets, plate, model, edge_method, rim_passes, arcs=arcs, **kw)

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from ._errors import DegenerateViewsError, TooFewViewsError
-from .model import CameraModel
+from .model import DistortionModel
 from .views import ViewData
 
 #: A view whose depth varies across the plate by less than this fraction (the
@@ -98,7 +98,7 @@ class InitialCalibration:
     view_tvecs: np.ndarray
 
 
-def _check_views(data: ViewData, model: CameraModel, centres: np.ndarray) -> None:
+def _check_views(data: ViewData, model: DistortionModel, centres: np.ndarray) -> None:
     if data.n_groups == 1:
         xyz = data.hole_plate_xyz - data.hole_plate_xyz.mean(axis=0)
         sv = np.linalg.svd(xyz, compute_uv=False)
@@ -118,7 +118,7 @@ def _check_views(data: ViewData, model: CameraModel, centres: np.ndarray) -> Non
         )
 
 
-def _from_opencv(data: ViewData, model: CameraModel, centres: np.ndarray) -> InitialCalibration:
+def _from_opencv(data: ViewData, model: DistortionModel, centres: np.ndarray) -> InitialCalibration:
     obj, img = [], []
     for v in range(data.n_views):
         sel = data.hole_view == v
@@ -174,7 +174,7 @@ def _from_dlt(data: ViewData, centres: np.ndarray) -> InitialCalibration:
     return InitialCalibration(K, np.zeros(5), rv[None], t[None], "dlt", float("nan"), np.full(data.n_views, np.nan), None, np.tile(rv, (data.n_views, 1)), view_t)
 
 
-def initial_calibration(data: ViewData, model: CameraModel) -> InitialCalibration:
+def initial_calibration(data: ViewData, model: DistortionModel) -> InitialCalibration:
     """Check that the views determine the camera, then compute the initial value:
     ``cv2.calibrateCamera`` on ellipse centres when there are two or more pose
     groups, the DLT of the non-coplanar points for a single stage-moved pose.

@@ -1,4 +1,4 @@
-"""Camera models: which intrinsic and distortion parameters a calibration frees.
+"""Distortion models (``DistortionModel``): which intrinsic and distortion parameters a calibration frees.
 
 The camera is OpenCV's pinhole with Brown-Conrady distortion
 (``shared/CONVENTIONS.md``): ``K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` and
@@ -41,7 +41,7 @@ _FREE = {
 
 
 @dataclass(frozen=True)
-class CameraModel:
+class DistortionModel:
     """Which parameters are free: always fx, fy, cx, cy; ``skew`` optionally;
     the distortion coefficients named in ``free_dist`` (OpenCV's order)."""
 
@@ -50,9 +50,9 @@ class CameraModel:
     skew: bool
 
     @classmethod
-    def parse(cls, model: "str | CameraModel") -> "CameraModel":
+    def parse(cls, model: "str | DistortionModel") -> "DistortionModel":
         """A model from its name (see the module's table), e.g. ``"k1k2+skew"``."""
-        if isinstance(model, CameraModel):
+        if isinstance(model, DistortionModel):
             return model
         text = str(model).strip().lower()
         skew = text.endswith("+skew")

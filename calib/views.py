@@ -36,7 +36,18 @@ class View:
     ``estimate.EdgePoints.points_per_independent``; 1 for independent noise),
     which the covariance multiplies the hole's information by the inverse of;
     ``image_size`` is (width, height) in pixels; ``pose_group`` and
-    ``stage_offset_mm`` describe a translation-stage set-up (module docstring)."""
+    ``stage_offset_mm`` describe a translation-stage set-up (module docstring).
+
+    The noise model of the edge points (``calib/covariance.py``), optional:
+    ``window_px`` maps a hole to the side (px) of the square window each of
+    its points was measured in (the moment detector's ``2 half_width + 1``):
+    points whose windows overlap have correlated errors, in proportion to the
+    overlap (it replaces ``points_per_independent`` for that hole);
+    ``common_gain_px`` (N, k) and ``common_sigma`` (k,) the shift of each
+    point per unit error of k grey levels estimated once for the whole hole,
+    and those levels' standard deviations
+    (``estimate.EdgePoints.common_gain_px``, ``common_sigma``): noise that
+    moves all the hole's points together."""
 
     holes: Mapping[tuple[int, int], np.ndarray]
     image_size: tuple[int, int]
@@ -45,6 +56,9 @@ class View:
     stage_offset_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     name: str = ""
     points_per_independent: Mapping[tuple[int, int], float] | None = None
+    window_px: Mapping[tuple[int, int], float] | None = None
+    common_gain_px: Mapping[tuple[int, int], np.ndarray] | None = None
+    common_sigma: Mapping[tuple[int, int], np.ndarray] | None = None
 
 
 @dataclass
@@ -66,6 +80,9 @@ class ViewData:
     view_group: np.ndarray  # (V,)
     offsets: np.ndarray  # (V, 3)
     hole_slices: list[slice] = field(default_factory=list)  # per hole, into points
+    hole_window_px: np.ndarray | None = None  # (H,), 0: no window model (per_independent)
+    point_common_gain: np.ndarray | None = None  # (M, k) px per unit level error
+    hole_common_sigma: np.ndarray | None = None  # (H, k)
 
     @property
     def n_views(self) -> int:
@@ -137,6 +154,39 @@ def _per_independent(view: View, lab, i: int) -> float:
     return k
 
 
+def _window(view: View, lab, i: int) -> float:
+    if view.window_px is None or lab not in view.window_px:
+        return 0.0
+    w = float(view.window_px[lab])
+    if not np.isfinite(w) or w < 1:
+        raise InvalidCalibInputError(f"view {i}, hole {lab}: window_px must be finite and >= 1, got {w}")
+    return w
+
+
+def _common(view: View, lab, n: int, i: int):
+    """(gains (n, k), sigmas (k,)) of a hole's common-mode noise, or None."""
+    if view.common_gain_px is None or lab not in view.common_gain_px or view.common_sigma is None:
+        return None
+    g = np.asarray(view.common_gain_px[lab], dtype=np.float64)
+    sg = np.asarray(view.common_sigma[lab], dtype=np.float64).ravel()
+    if g.ndim != 2 or g.shape != (n, len(sg)) or not (np.all(np.isfinite(g)) and np.all(np.isfinite(sg) & (sg >= 0))):
+        raise InvalidCalibInputError(
+            f"view {i}, hole {lab}: common_gain_px must be finite ({n}, k) and common_sigma finite >= 0 (k,), got {g.shape} and {sg.shape}"
+        )
+    return g, sg
+
+
+def _common_arrays(gains: list, n_points: list[int]) -> dict:
+    """The holes' common-mode gains (M, k) and sigmas (H, k), padded to one k,
+    zeros for holes without; nothing where no hole has any."""
+    k = max((g[1].size for g in gains if g is not None), default=0)
+    if k == 0:
+        return {}
+    G = [np.zeros((n, k)) if g is None else np.pad(g[0], ((0, 0), (0, k - g[1].size))) for g, n in zip(gains, n_points)]
+    S = [np.zeros(k) if g is None else np.pad(g[1], (0, k - g[1].size)) for g in gains]
+    return {"point_common_gain": np.concatenate(G), "hole_common_sigma": np.asarray(S)}
+
+
 def flatten_views(views, plate: Plate) -> ViewData:
     """Check the views and flatten them into :class:`ViewData`.
 
@@ -152,6 +202,7 @@ def flatten_views(views, plate: Plate) -> ViewData:
     groups: dict = {}
     view_group, offsets, names, labels = [], [], [], []
     hole_view, hole_xyz, pts, pt_hole, pt_sig, pt_k, slices = [], [], [], [], [], [], []
+    windows, gains = [], []
     m = 0
     for i, view in enumerate(views):
         key = ("__view__", i) if view.pose_group is None else ("group", view.pose_group)
@@ -169,6 +220,8 @@ def flatten_views(views, plate: Plate) -> ViewData:
             pts.append(p)
             pt_sig.append(_sigmas(view, lab, len(p), i))
             pt_k.append(np.full(len(p), _per_independent(view, lab, i)))
+            windows.append(_window(view, lab, i))
+            gains.append(_common(view, lab, len(p), i))
             pt_hole.append(np.full(len(p), len(hole_view) - 1))
             slices.append(slice(m, m + len(p)))
             m += len(p)
@@ -191,4 +244,6 @@ def flatten_views(views, plate: Plate) -> ViewData:
         view_group=np.asarray(view_group),
         offsets=np.asarray(offsets),
         hole_slices=slices,
+        hole_window_px=np.asarray(windows, dtype=np.float64),
+        **_common_arrays(gains, [len(p) for p in pts]),
     )

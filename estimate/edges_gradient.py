@@ -1,38 +1,64 @@
-"""Gradient-based subpixel edges: Devernay's interpolated gradient maxima.
+"""Gradient-based subpixel edges: Devernay's gradient maxima, interpolated
+across the boundary model.
 
 The image is smoothed by a Gaussian of standard deviation ``sigma_px`` and
 differentiated (``scipy.ndimage.gaussian_filter`` with ``order``); a pixel
 is an edge pixel where the gradient magnitude ``M`` is a maximum along the
 image axis closest to the gradient direction (Devernay 1995: comparing with
 the two axis neighbours, rather than interpolating ``M`` along the gradient,
-makes the subpixel offset along that axis exact for a straight edge). The
-offset is the vertex of a parabola through the three samples; we fit it to
-``log M`` (a Gaussian fit), which is exact for the Gaussian profile of a
-smoothed step,
+needs no interpolation of ``M`` between pixels).
 
-    eta = (log M_- - log M_+) / (2 (log M_- - 2 log M_0 + log M_+)),
+Subpixel offset. Devernay fits a parabola to the three samples as a function
+of the position *along the axis*; on a boundary of curvature ``kappa`` whose
+normal makes an angle ``phi`` with the axis, the distance to the edge along
+the axis is ``x cos(phi) + kappa x^2 sin(phi)^2 / 2``, the profile is not
+symmetric in ``x`` and the vertex moves by ``kappa sin(phi)^2 / 2`` along the
+normal (0.01 px at 45 degrees on a 26 px hole, always towards the centre of
+curvature). Here the abscissa of each sample is instead its signed distance
+``d_i`` to the boundary model (the coarse ellipse fitted to the previous
+pass's points, or the two rims' images, :class:`estimate.edges.RimPair`),
+measured along that model's normal, and the parabola is fitted to
+``y_i = log M_i`` (a Gaussian fit, exact for the Gaussian profile of a
+smoothed step):
 
-and whose curvature gives the profile's width ``s^2`` (smoothing, optical
-blur and the pixel's 1/12 together) along the normal.
+    log M(d) ~ -(d - d*)^2 / (2 s^2):  d* = vertex, s^2 = -1 / (2 a)
 
-Curvature bias. On a blob with radius of curvature ``rho`` the smoothed
-edge is the straight-edge profile shifted towards the centre of curvature
-by ``s^2 / (2 rho)`` to leading order (the kernel's tangential spread
-samples the curved boundary; equivalently, the disc's blurred profile is
-``exp(-(r-R)^2 / 2 s^2) I1e(r R / s^2)``, whose maximum is at
-``R - s^2 / (2R) + O(s^4 / R^3)``). With ``correct_curvature`` each point is
-moved out along its normal by ``s^2 / (2 rho)``, with ``s^2`` the median of
-the measured widths and ``rho`` from an ellipse through the points.
+(:func:`estimate.edges_gradient_noise.parabola_vertex`), with ``s^2`` the
+profile's width (smoothing, optical blur and the pixel's 1/12 together).
+The edge point is the model's foot point of the middle sample moved by
+``d*`` along the model's normal.
 
-Noise: to first order, ``eta`` is a linear function of ``log M`` at the three
-samples, and ``M`` of the gradient component along the normal; the three
-samples share the filter's support, so their covariance is the white pixel
-noise's variance times the derivative kernels' autocorrelation at lags 0, 1
-and 2 (:func:`_offset_sd`; ignoring it, as ``sqrt(2) sd(M) / (2 |M_- - 2 M_0
-+ M_+|)`` does, made ``sigma_px`` 2.6x too small on blurred images).
-Neighbouring points share the filter's support too: about
-:data:`GRADIENT_CORRELATION_SPAN` ``* sigma_px`` px of arc per independent point
-(:attr:`EdgePoints.points_per_independent`).
+Curvature bias. The ridge of the smoothed gradient of a curved edge lies
+towards its centre of curvature: by ``s^2 / (2 rho)`` to first order, exactly
+by the blurred-disc offset of :mod:`estimate.edges_gradient_curvature` for
+the osculating circle of radius ``rho``; with ``correct_curvature`` each
+point is moved out by it, with ``s^2`` the median of the measured widths.
+
+Phase ripple. On an area-sampled image (box pixels) the log-parabola
+through three samples misses a straight edge by a periodic function of the
+edge's subpixel phase (0.042 px at its largest for ``sigma = 1``, 0.020 px
+for 1.5), damped on oblique edges: :mod:`estimate.edges_gradient_ripple`
+computes it from the filter's own taps and removes it (``correct_ripple``).
+
+Thick plates. With ``rims``, the back-rim arc of the aperture has the lit
+wall and then the front face beyond it: the second step's ridge, within the
+filter's reach, is subtracted (:mod:`estimate.edges_gradient_wall`).
+
+Filter width. :data:`DEFAULT_SIGMA_PX` = 1.5: against sigma = 1 the ripple
+to remove is half as large, the noise of a boundary's mean offset (what
+moves the radius and the depth) 10 % larger (Monte Carlo on 26 px
+ellipses), and the curvature offset up to 0.18 px at the 6.5 px radius of
+curvature of a hole seen at 60 degrees (modelled exactly).
+
+Noise: first order from the flat grey levels' noise through the filter
+(:func:`estimate.edges_gradient_noise.vertex_sd`), and at least the scatter
+the points show about their own boundary model
+(:func:`estimate.edges_gradient_noise.measured_scatter_sd`): noise that only
+the boundary's pixels carry (a path tracer's coverage noise, larger than the
+ccd_1990 sensor's on those pixels at 64 spp) is noise of the frame too.
+Neighbouring points share the filter's support: about
+:data:`GRADIENT_CORRELATION_SPAN` ``* sigma_px`` px of arc per independent
+point (:attr:`EdgePoints.points_per_independent`).
 """
 
 from __future__ import annotations
@@ -52,15 +78,31 @@ from .edges import (
     ellipse_local_geometry,
     fit_coarse_ellipse,
 )
-
+from .edges_gradient_curvature import blurred_disc_ridge_offset
+from .edges_gradient_ripple import ripple_error
+from .edges_gradient_wall import local_wall_levels, subtract_wall_step, wall_level
+from .edges_gradient_noise import (
+    MIN_SCATTER_POINTS,
+    band_noise_sd,
+    gradient_autocorrelation,
+    measured_scatter_sd,
+    parabola_vertex,
+    vertex_sd,
+)
 
 #: Arc length (in filter sigmas) per independent gradient edge point: the
-#: points' errors share the smoothing kernel's support along the edge. A
-#: Monte Carlo of the mean radius of an area-sampled disc (R = 22 px, sigma
-#: 1, blur 0 and 1, 40 noise draws) gives 2.2 points per independent one at
-#: 0.9 points per px of arc: 2.45 sigma (the autocorrelation of a Gaussian
-#: would give sqrt(4 pi) = 3.5; the log-parabola's differencing shortens it).
-GRADIENT_CORRELATION_SPAN = 2.45
+#: points' errors share the smoothing kernel's support along the edge, whose
+#: profile along the tangent is the Gaussian of sd ``sigma``; the sum of the
+#: correlation coefficients of points 1 px apart is then the integral of its
+#: autocorrelation ``exp(-x^2 / 4 sigma^2)``: ``sqrt(4 pi) sigma``. Checked by
+#: Monte Carlo (80 draws, area-sampled ellipses of 26 px at 0 and 60
+#: degrees, sigma 1 and 1.5): the mean offset's sd is 0.92-1.03 times the
+#: one predicted from ``sigma_px`` and this span.
+GRADIENT_CORRELATION_SPAN = float(np.sqrt(4 * np.pi))
+#: Default standard deviation (px) of the Gaussian derivative filter (module docstring).
+DEFAULT_SIGMA_PX = 1.5
+#: Fewest (effective) wall pixels for the wall model (as the moment detector's).
+MIN_WALL_PIXELS = 4.0
 
 
 def _roi(conic, shape, margin):
@@ -71,82 +113,120 @@ def _roi(conic, shape, margin):
     return u0, u1, v0, v1
 
 
-def _gradient_autocorrelation(sigma: float) -> np.ndarray:
-    """Autocorrelations of the two derivative-of-Gaussian kernels per unit
-    white pixel noise: ``A[i, j, k]`` = cov(g_i(x), g_j(x + k e_axis(k)))
-    for components i, j in (u, v) and lags k = 0..4 where lags 0-2 run
-    along u and 3-4 (lags 1, 2) along v."""
-    size = int(8 * sigma) + 9
-    delta = np.zeros((size, size))
-    delta[size // 2, size // 2] = 1.0
-    ku = ndimage.gaussian_filter(delta, sigma, order=(0, 1))
-    kv = ndimage.gaussian_filter(delta, sigma, order=(1, 0))
-    kern = (ku, kv)
-    shifts = ((0, 0), (0, 1), (0, 2), (1, 0), (2, 0))  # (dv, du)
-    A = np.empty((2, 2, len(shifts)))
-    for i in range(2):
-        for j in range(2):
-            for k, (dv, du) in enumerate(shifts):
-                A[i, j, k] = np.sum(kern[i] * np.roll(kern[j], (dv, du), axis=(0, 1)))
-    return A
+def _model_geometry(conic, rims, pts):
+    """Foot point, outward normal, radius of curvature and signed distance
+    (px, > 0 outside) of each point on the boundary model."""
+    if rims is None:
+        g = ellipse_local_geometry(conic, pts)
+        return g.foot, g.normals, g.radius, np.sum((pts - g.foot) * g.normals, axis=1)
+    g, d, _ = aperture_local_geometry(rims, pts)
+    return g.foot, g.normals, g.radius, d
 
 
-def _offset_sd(eta, curv, m, normals, horiz, A, noise_var):
-    """First-order sd of the offset ``eta`` (along the axis) from white pixel
-    noise of variance ``noise_var``, with the three magnitude samples'
-    correlation through the filter: ``M ~ g . n`` to first order, so
-    cov(M_a, M_b) = noise_var n^T A(b - a) n, and
-    d eta / d(log M_-, log M_0, log M_+) = ((1/2 - eta), 2 eta, -(1/2 + eta)) / curv."""
-    lag = np.where(horiz[:, None], [[0, 1, 2]], [[0, 3, 4]])  # lags 0, 1, 2 along the axis
-    nu, nv = normals[:, 0], normals[:, 1]
-    # symmetrised directional autocorrelation R(k) = n^T A(k) n
-    R = (nu**2)[:, None] * A[0, 0][lag] + (nv**2)[:, None] * A[1, 1][lag] + (nu * nv)[:, None] * (A[0, 1] + A[1, 0])[lag]
-    c = np.column_stack([(0.5 - eta) / m[:, 0], 2 * eta / m[:, 1], -(0.5 + eta) / m[:, 2]]) / curv[:, None]
-    r0, r1, r2 = R[:, 0], R[:, 1], R[:, 2]
-    var = (c[:, 0] ** 2 + c[:, 1] ** 2 + c[:, 2] ** 2) * r0 + 2 * r1 * (c[:, 0] * c[:, 1] + c[:, 1] * c[:, 2])
-    var += 2 * r2 * c[:, 0] * c[:, 2]
-    return np.sqrt(np.maximum(var * noise_var, 0.0))
-
-
-def _maxima(img, conic, sigma, band_px):
-    """Devernay edge pixels near the coarse ellipse: positions, outward
-    normals, profile widths s^2 and first-order sd (before any correction)."""
+def _maxima(img, conic, rims, sigma, band_px, ripple=True, wall=None):
+    """Devernay edge pixels within ``band_px`` of the boundary model and their
+    vertex along its normal: foot points, normals, radii of curvature,
+    vertices ``d*``, widths ``s^2``, and what the noise needs."""
     margin = int(np.ceil(4 * sigma)) + band_px + 3
-    u0, u1, v0, v1 = _roi(conic, img.shape, margin)
+    u0, u1, v0, v1 = _roi(conic if rims is None else rims.front, img.shape, margin)
     roi = img[v0:v1, u0:u1]
     gu = ndimage.gaussian_filter(roi, sigma, order=(0, 1), mode="nearest")  # d/du: axis 1 is u
     gv = ndimage.gaussian_filter(roi, sigma, order=(1, 0), mode="nearest")
     mag = np.hypot(gu, gv)
     vv, uu = np.mgrid[1 : roi.shape[0] - 1, 1 : roi.shape[1] - 1]
-    pts = np.column_stack([uu.ravel() + u0, vv.ravel() + v0]).astype(np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
-        near = np.abs(conic.sampson_distance(pts)) <= band_px
-    r, c = vv.ravel()[near], uu.ravel()[near]
+    r, c = vv.ravel(), uu.ravel()
+    pts = np.column_stack([c + u0, r + v0]).astype(np.float64)
+    if rims is None:
+        with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
+            near = np.abs(conic.sampson_distance(pts)) <= band_px
+    else:
+        near = np.abs(_model_geometry(None, rims, pts)[3]) <= band_px
+    r, c = r[near], c[near]
     horiz = np.abs(gu[r, c]) >= np.abs(gv[r, c])
     dr, dc = np.where(horiz, 0, 1), np.where(horiz, 1, 0)
     m0, mm, mp = mag[r, c], mag[r - dr, c - dc], mag[r + dr, c + dc]
     is_max = (m0 > mm) & (m0 >= mp) & (mm > 0) & (mp > 0)
     r, c, dr, dc, horiz, m0, mm, mp = (x[is_max] for x in (r, c, dr, dc, horiz, m0, mm, mp))
-    lm, l0, lp = np.log(mm), np.log(m0), np.log(mp)
-    curv = lm - 2 * l0 + lp  # < 0 at a maximum
-    eta = 0.5 * (lm - lp) / curv
-    normals = -np.column_stack([gu[r, c], gv[r, c]]) / m0[:, None]
-    xy = np.column_stack([c + u0 + eta * dc, r + v0 + eta * dr]).astype(np.float64)
-    along = np.where(horiz, np.abs(normals[:, 0]), np.abs(normals[:, 1]))  # |cos| axis-to-normal
-    s2 = -along**2 / curv
+    g_hat = np.column_stack([gu[r, c], gv[r, c]]) / m0[:, None]
+    centre = np.column_stack([c + u0, r + v0]).astype(np.float64)
+    step = np.column_stack([dc, dr]).astype(np.float64)
+    geo = [_model_geometry(conic, rims, centre + k * step) for k in (-1, 0, 1)]
+    d = np.column_stack([g[3] for g in geo])
     mags = np.column_stack([mm, m0, mp])
-    return xy, normals, s2, (eta, curv, mags, horiz), along, int((~is_max).sum())
+    ok = np.all(np.abs(np.diff(d, axis=1)) > 0.3, axis=1)  # the samples cross the boundary
+    vertex, a, grad = parabola_vertex(d[ok], np.log(mags[ok]))
+    if rims is not None and wall is not None:
+        vertex, a, grad, valid = _without_wall(vertex, a, grad, d[ok], mags[ok], centre[ok], step[ok], rims, wall)
+        a = np.where(valid, a, np.nan)
+    ok_v = (a < 0) & (np.abs(vertex - d[ok, 1]) <= 1.0)  # a maximum, between the outer samples
+    keep = np.flatnonzero(ok)[ok_v]
+    foot, normals, radius = geo[1][0][keep], geo[1][1][keep], geo[1][2][keep]
+    vertex = vertex[ok_v]
+    if ripple:
+        vertex = _remove_ripple(vertex, d[keep], centre[keep], horiz[keep], normals, sigma)
+    return (foot, normals, radius, vertex, -1.0 / (2 * a[ok_v]),
+            (grad[ok_v], mags[keep], g_hat[keep], horiz[keep]), int(len(is_max) - len(keep)))
+
+
+def _without_wall(vertex, a, grad, d, mags, centre, step, rims, wall):
+    """The fit of the back-rim arc's samples with the wall-face ridge removed
+    (:mod:`estimate.edges_gradient_wall`); ``s^2`` is the median width on the
+    front-rim arc (a single step), the front rim's ridge offset by its own
+    curvature, the wall level each point's own. Returns the fit and a mask of
+    points left valid."""
+    img, levels, radius = wall
+    label = aperture_local_geometry(rims, centre)[2]
+    back = label == 1
+    valid = np.ones(len(d), bool)
+    s2_all = -1.0 / (2 * a[a < 0])
+    s2_front = -1.0 / (2 * a[(~back) & (a < 0)])
+    s2 = float(np.median(s2_front if len(s2_front) >= 10 else s2_all)) if len(s2_all) else np.nan
+    if not np.any(back) or not np.isfinite(s2):
+        return vertex, a, grad, valid
+    e = np.empty((int(back.sum()), 3))
+    for i, k in enumerate((-1, 0, 1)):
+        g = ellipse_local_geometry(rims.front, centre[back] + k * step[back])
+        e[:, i] = np.sum((centre[back] + k * step[back] - g.foot) * g.normals, axis=1)
+        if k == 0:
+            ridge = blurred_disc_ridge_offset(np.minimum(g.radius, 1e4), s2)
+    l_wall = local_wall_levels(img, rims, centre[back], radius, levels.outside)
+    ratio = np.nan_to_num((l_wall - levels.outside) / (levels.inside - l_wall))
+    vb, ab, gb, okb = subtract_wall_step(d[back], mags[back], e - ridge[:, None], ratio, s2)
+    vertex, a, grad = vertex.copy(), a.copy(), grad.copy()
+    vertex[back], a[back], grad[back] = vb, ab, gb
+    valid[back] = okb
+    return vertex, a, grad, valid
+
+
+def _remove_ripple(vertex, d, centre, horiz, normals, sigma, steps: int = 3):
+    """Vertices less the phase ripple of the three-sample fit
+    (:mod:`estimate.edges_gradient_ripple`): the crossing's position along the
+    sampling axis is ``x = x_centre + (d* - d_0) / slope`` with ``slope`` the
+    change of the model distance per axis pixel; the ripple moves it along the
+    axis by ``e(phase of the true x)``, found by fixed-point steps."""
+    slope = 0.5 * (d[:, 2] - d[:, 0])
+    x_meas = np.where(horiz, centre[:, 0], centre[:, 1]) + (vertex - d[:, 1]) / slope
+    along, across = np.where(horiz, normals[:, 0], normals[:, 1]), np.where(horiz, normals[:, 1], normals[:, 0])
+    tan_phi = np.abs(across) / np.maximum(np.abs(along), 1e-12)
+    x = x_meas
+    for _ in range(steps):
+        x = x_meas - ripple_error(x - np.round(x), tan_phi, sigma)
+    return vertex + (x - x_meas) * slope
 
 
 def gradient_edges(
     image,
     boundary,
     *,
-    sigma_px: float = 1.0,
+    sigma_px: float = DEFAULT_SIGMA_PX,
     correct_curvature: bool = True,
     band_px: int = 2,
-    passes: int = 2,
+    passes: int = 3,
     rims: RimPair | None = None,
+    correct_ripple: bool = True,
+    wall_model: bool = True,
+    measured_noise: bool = True,
+    local_outside: bool | None = None,
 ) -> EdgePoints:
     """Devernay subpixel edges of Gaussian-smoothed gradient maxima.
 
@@ -159,22 +239,39 @@ def gradient_edges(
     sigma_px : float
         Standard deviation of the Gaussian derivative filter (pixels).
     correct_curvature : bool
-        Remove the ``s^2 / (2 rho)`` curvature bias (module docstring).
+        Remove the ridge's curvature bias (module docstring).
     band_px : int
-        Candidate pixels lie within this distance of the coarse boundary.
+        Candidate pixels lie within this distance of the boundary model.
     passes : int
-        Passes; each after the first searches along an ellipse fitted to the
-        previous pass's points.
+        Passes; each after the first takes its boundary model from an
+        ellipse fitted to the previous pass's points.
     rims : RimPair, optional
-        The images of a through-hole's two rims: the curvature correction then
-        takes each point's radius of curvature from the rim it lies on rather
-        than from an ellipse through the whole (non-elliptic) aperture.
+        The images of a through-hole's two rims: one pass whose boundary
+        model is the visible aperture (each point's distance, normal and
+        radius of curvature from the rim it lies on) rather than one ellipse
+        through the whole (non-elliptic) aperture. ``boundary`` still gives
+        the grey levels.
+    correct_ripple : bool
+        Remove the three-sample fit's phase ripple on an area-sampled image
+        (:mod:`estimate.edges_gradient_ripple`; for an image blurred before
+        its sampling the ripple is smaller than modelled: set False).
+    wall_model : bool
+        With ``rims``: remove the lit wall's second step from the back-rim
+        arc's fit (:mod:`estimate.edges_gradient_wall`).
+    measured_noise : bool
+        Raise each point's first-order ``sigma_px`` to the scatter the points
+        show about their boundary model where that is larger (module
+        docstring of :mod:`estimate.edges_gradient_noise`).
+    local_outside : bool, optional
+        Accepted for the moment detector's interface
+        (:func:`estimate.edges_moment.moment_edges`) and ignored: the
+        gradient's fit uses no outside level.
 
     Returns
     -------
     EdgePoints
         About one point per boundary pixel, ``method="gradient"``;
-        ``normals`` point from the inside level to the outside one.
+        ``normals`` (the boundary model's) point out of the blob.
 
     References
     ----------
@@ -185,33 +282,57 @@ def gradient_edges(
     sigma = float(sigma_px)
     if not np.isfinite(sigma) or sigma < 0.3:
         raise InvalidInputError(f"sigma_px must be >= 0.3 (a sampled Gaussian below that is not one), got {sigma_px}")
+    if rims is not None and not isinstance(rims, RimPair):
+        raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
     conic = coarse_conic(boundary)
     levels = blob_levels(img, conic, inner_px=3 * sigma + 2.5, outer_px=3 * sigma + 8.0)
-    sign = 1.0 if levels.inside > levels.outside else -1.0
-    A = _gradient_autocorrelation(sigma)
-    # An edge pixel's noise lies between the two sides': their mean variance.
-    noise_var = 0.5 * (levels.sigma_inside**2 + levels.sigma_outside**2)
-    for k in range(max(int(passes), 1)):
-        xy, normals, s2, (eta, curv, mags, horiz), along, n_rej = _maxima(img, conic, sigma, int(band_px))
-        sd = _offset_sd(eta, curv, mags, normals, horiz, A, noise_var) * along
-        normals = sign * normals
-        pts = check_count(EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), None, n_rej))
-        conic = fit_coarse_ellipse(pts.xy)
-    shift = np.zeros(len(xy))
-    profile_sigma = float(np.sqrt(np.median(s2)))
-    if correct_curvature:
-        if rims is None:
-            rho = ellipse_local_geometry(conic, xy).radius
-        elif isinstance(rims, RimPair):
-            rho = aperture_local_geometry(rims, xy)[0].radius
-        else:
-            raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
-        shift = float(np.median(s2)) / (2 * rho)
-        xy = xy + shift[:, None] * normals
-    arc = np.sum(np.linalg.norm(np.diff(conic.boundary_points(721), axis=0), axis=1))
+    A = gradient_autocorrelation(sigma)
+    # An edge pixel's noise lies between the two sides': their mean variance
+    # (photon transfer: the variance is linear in the level).
+    sd_in, sd_out = band_noise_sd(img, conic, 3 * sigma + 2.5, 3 * sigma + 8.0)
+    noise_var = 0.5 * (sd_in**2 + sd_out**2)
+    wall = None
+    if rims is not None and wall_model:
+        l_wall, n_wall = wall_level(img, rims, levels.outside)
+        if n_wall >= MIN_WALL_PIXELS and l_wall != levels.inside:
+            wall = (img, levels, 3 * sigma + 1.0)
+    n_pass = 1 if rims is not None else max(int(passes), 1)
+    for k in range(n_pass):
+        model = conic
+        foot, normals, rho, vertex, s2, noise_terms, n_rej = _maxima(img, model, rims, sigma, int(band_px),
+                                                                    correct_ripple, wall)
+        s2_med = float(np.median(s2)) if len(s2) else np.nan
+        shift = -blurred_disc_ridge_offset(rho, s2_med) if correct_curvature else np.zeros(len(vertex))
+        offset = vertex + shift  # from the boundary model, along its normal
+        xy = foot + offset[:, None] * normals
+        check_count(EdgePoints(xy, normals, np.zeros(len(xy)), "gradient", (levels.inside, levels.outside), None,
+                               n_rej))
+        if k < n_pass - 1:
+            conic = fit_coarse_ellipse(xy)
+    sd = vertex_sd(*noise_terms, A, noise_var)
+    ref = model if rims is None else rims.front
+    centre = np.asarray(ref.to_ellipse()[:2])
+    ang = np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])
+    if rims is None:
+        arc = np.sum(np.linalg.norm(np.diff(ref.boundary_points(721), axis=0), axis=1))
+    else:  # the aperture's perimeter: the closed polyline of the points in angular order
+        ring = xy[np.argsort(ang)]
+        arc = np.sum(np.linalg.norm(np.diff(ring, axis=0, append=ring[:1]), axis=1))
     per_independent = max(GRADIENT_CORRELATION_SPAN * sigma * len(xy) / arc, 1.0)
-    return EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), shift, n_rej, profile_sigma,
-                      float(per_independent))
+    if measured_noise:
+        clear = np.ones(len(xy), bool)
+        if rims is not None:
+            # Points whose filter reaches a corner of the aperture (where the
+            # rims' distances meet) follow neither rim's model: not noise.
+            gap = np.abs(np.subtract(*[_model_geometry(c, None, xy)[3] for c in rims]))
+            clear = gap > 3 * sigma + 1.0
+            if np.count_nonzero(clear) < MIN_SCATTER_POINTS:
+                clear[:] = True
+        scatter = measured_scatter_sd(offset[clear], ang[clear], per_independent)
+        if np.isfinite(scatter):
+            sd = np.maximum(sd, scatter)
+    return EdgePoints(xy, normals, sd, "gradient", (levels.inside, levels.outside), shift, n_rej,
+                      float(np.sqrt(s2_med)), float(per_independent))
 
 
 def estimate_blur_px(image, boundary, *, sigma_px: float = 1.0) -> float:
@@ -221,8 +342,9 @@ def estimate_blur_px(image, boundary, *, sigma_px: float = 1.0) -> float:
     (:func:`gradient_edges`) is the blur, the filter and the pixel's box in
     quadrature: ``blur^2 = s^2 - sigma_px^2 - 1/12`` (clipped at 0).
     """
-    s = gradient_edges(image, boundary, sigma_px=sigma_px, correct_curvature=False).profile_sigma_px
+    s = gradient_edges(image, boundary, sigma_px=sigma_px, correct_curvature=False,
+                       measured_noise=False).profile_sigma_px
     return float(np.sqrt(max(s * s - sigma_px**2 - 1.0 / 12.0, 0.0)))
 
 
-__all__ = ["gradient_edges", "estimate_blur_px"]
+__all__ = ["gradient_edges", "estimate_blur_px", "DEFAULT_SIGMA_PX", "GRADIENT_CORRELATION_SPAN"]

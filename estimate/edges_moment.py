@@ -32,6 +32,19 @@ blurred window instead (closed form across, Gauss-Legendre along), which
 removes it. The window must hold the blurred transition: keep
 ``half_width >= 3 s + 1``.
 
+Where the curvature changes within a window the osculating circle is not
+enough: at the ends of the major axis of a steep ellipse (60 deg: radius of
+curvature ~10 px against the window's half-diagonal of 6.4 px) it put the
+edge 0.026 px out at the end and 0.014 px in beside it (-0.7 mm of depth on
+the thin plate). Each window's measured area is therefore corrected by the
+exact area of the window inside the coarse ellipse (or the rim it lies on)
+minus the osculating circle's (:func:`estimate.moment_area.shape_correction`),
+so the circle model finds the ellipse's edge; the blurred model keeps the
+circle for the blur's own (second-order) term.
+
+On a thick plate's back-rim arc, with ``rims`` and ``local_outside``, the
+window holds the lit wall of the hole too: :mod:`estimate.edges_wall`.
+
 Noise: the window sum's variance is ``A_in s_in^2 + (N - A_in) s_out^2``; it
 maps to the edge through ``dA/dd`` (the arc's length in the window). Windows
 one pixel apart share most of their pixels: neighbouring points' errors are
@@ -44,9 +57,10 @@ the points as independent must inflate its variances by this factor).
 from __future__ import annotations
 
 import numpy as np
-from scipy import special
 
 from ._errors import InvalidInputError
+from .edges_wall import wall_model
+from .moment_area import area_ratio, model_area, rect_disc_area, shape_correction, solve_offsets, window_sums
 from .edges import (
     EdgePoints,
     RimPair,
@@ -64,8 +78,6 @@ from .edges import (
 #: Radius of curvature (pixels) standing for a straight edge.
 STRAIGHT_RADIUS_PX = 1e4
 
-_BISECTION_STEPS = 48
-
 #: With ``local_outside``, a window pixel counts as "outside" when its centre
 #: lies this far (px, plus 3 blur sigmas) beyond the coarse boundary: then it
 #: is fully outside for any edge orientation (half-diagonal 0.71 px) and a
@@ -78,101 +90,6 @@ MIN_LOCAL_PIXELS = 6
 #: 1 along an axis to sqrt(2) along a diagonal; its mean over angles is
 #: 4 asinh(1) / pi = 1.122).
 WINDOW_TANGENT_SPAN = 4 * np.arcsinh(1.0) / np.pi
-
-
-def _arc_primitive(x: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """P(x) = integral of sqrt(r^2 - t^2) dt from 0 to x, for |x| <= r."""
-    x = np.clip(x, -r, r)
-    return 0.5 * (x * np.sqrt(np.maximum(r * r - x * x, 0.0)) + r * r * np.arcsin(np.clip(x / r, -1, 1)))
-
-
-def _quadrant_area(x: np.ndarray, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Area of {X <= x, Y <= y} inside the disc X^2 + Y^2 <= r^2 (vectorised).
-
-    The integrand over X is ``y + s(X)`` where ``s = sqrt(r^2 - X^2) > |y|``
-    and ``2 s(X)`` (if y >= 0) or 0 (if y < 0) elsewhere.
-    """
-    yc = np.clip(y, -r, r)
-    q = np.sqrt(np.maximum(r * r - yc * yc, 0.0))
-    full = (y >= 0).astype(np.float64)
-    xc = np.clip(x, -r, r)
-    lo = np.minimum(xc, -q)
-    area = full * 2 * (_arc_primitive(lo, r) - _arc_primitive(-r, r))
-    mid = np.clip(xc, -q, q)
-    area += yc * (mid + q) + _arc_primitive(mid, r) - _arc_primitive(-q, r)
-    hi = np.maximum(xc, q)
-    area += full * 2 * (_arc_primitive(hi, r) - _arc_primitive(q, r))
-    return np.where(y <= -r, 0.0, area)
-
-
-def rect_disc_area(x0, x1, y0, y1, r) -> np.ndarray:
-    """Exact area of the rectangle [x0, x1] x [y0, y1] inside the disc of
-    radius ``r`` centred at the origin (all arguments broadcast)."""
-    x0, x1, y0, y1, r = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (x0, x1, y0, y1, r)))
-    return (
-        _quadrant_area(x1, y1, r) - _quadrant_area(x0, y1, r) - _quadrant_area(x1, y0, r) + _quadrant_area(x0, y0, r)
-    )
-
-
-def _window_sums(image: np.ndarray, centres: np.ndarray, h: int) -> np.ndarray:
-    """Sum of the (2h+1)^2 pixels around each integer centre (u, v): a
-    summed-area table (``cv2.integral`` would round float32)."""
-    sat = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
-    sat[1:, 1:] = image.cumsum(0).cumsum(1)
-    u, v = centres[:, 0], centres[:, 1]
-    return sat[v + h + 1, u + h + 1] - sat[v - h, u + h + 1] - sat[v + h + 1, u - h] + sat[v - h, u - h]
-
-
-def _model_area(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int) -> np.ndarray:
-    """Area of the window [-h-1/2, h+1/2]^2 (centred at 0) inside the disc of
-    radius rho whose boundary crosses the normal line at distance d."""
-    o = (d - rho)[:, None] * normals  # disc centre relative to the window centre
-    e = h + 0.5
-    return rect_disc_area(-e - o[:, 0], e - o[:, 0], -e - o[:, 1], e - o[:, 1], rho)
-
-
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
-
-
-def _blurred_box_integral(y0, y1, e, s):
-    """Integral over [y0, y1] of the box [-e, e] blurred by a Gaussian of sd s:
-    with Psi(z) = z Phi(z) + phi(z), the primitive of Phi((c - y)/s) is -s Psi((c - y)/s)."""
-    def psi(z):
-        return z * special.ndtr(z) + np.exp(-0.5 * z * z) / np.sqrt(2 * np.pi)
-
-    return s * (psi((e - y0) / s) - psi((e - y1) / s) - psi((-e - y0) / s) + psi((-e - y1) / s))
-
-
-def _model_area_blurred(d, normals, rho, h, s):
-    """Expected window sum (in units of the contrast) of the disc model blurred
-    by a Gaussian of sd s: the integral of (G_s * 1_W) over the disc, by
-    64-point Gauss-Legendre over u of the closed-form integral over v."""
-    o = (d - rho)[:, None] * normals
-    e = h + 0.5
-    a = np.maximum(o[:, 0] - rho, -e - 6 * s)[:, None]
-    b = np.minimum(o[:, 0] + rho, e + 6 * s)[:, None]
-    x = 0.5 * (b - a) * _GL_X + 0.5 * (a + b)  # (N, 64)
-    half = np.sqrt(np.maximum(rho[:, None] ** 2 - (x - o[:, :1]) ** 2, 0.0))
-    inner = _blurred_box_integral(o[:, 1:2] - half, o[:, 1:2] + half, e, s)
-    bx = special.ndtr((e - x) / s) - special.ndtr((-e - x) / s)
-    return 0.5 * (b - a)[:, 0] * np.sum(_GL_W * bx * inner, axis=1)
-
-
-def _solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
-    """Bisection for d with model area = target (monotone increasing in d);
-    returns d and a mask of windows whose target lies in the model's range."""
-    def model(d):
-        return _model_area(d, normals, rho, h) if blur == 0 else _model_area_blurred(d, normals, rho, h, blur)
-
-    lo = np.full(len(target), -(h + 1.0) * np.sqrt(2))
-    hi = -lo
-    ok = (model(lo) < target) & (model(hi) > target)
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        below = model(mid) < target
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
-    return 0.5 * (lo + hi), ok
 
 
 def _window_pixels(image: np.ndarray, centres: np.ndarray, h: int):
@@ -197,82 +114,34 @@ def _local_outside_levels(img, centres, d0, normals, rho, h, clearance):
     return level, count
 
 
-def _front_disc_areas(rims, centres, h):
-    """Area (px^2) of each window inside the front rim's image (its osculating
-    circle at the window), and the window's offset d to it along the normal."""
-    g = ellipse_local_geometry(rims.front, centres.astype(np.float64))
-    d = np.sum((g.foot - centres) * g.normals, axis=1)
-    return _model_area(d, g.normals, np.minimum(g.radius, STRAIGHT_RADIUS_PX), h)
+def _geometry(img, conic, h, rims):
+    """Window centres, their local geometry, the conic each lies on (for the
+    shape correction) and rim labels (None without rims)."""
+    if rims is None:
+        centres = boundary_pixels(conic, img.shape, margin=h + 1)
+        return centres, ellipse_local_geometry(conic, centres.astype(np.float64)), None
+    centres = aperture_boundary_pixels(rims, img.shape, margin=h + 1)
+    geo, _, labels = aperture_local_geometry(rims, centres.astype(np.float64))
+    return centres, geo, labels
 
 
-#: Wall pixels: centres at least this far (px, a pixel's half-diagonal plus
-#: margin for the rims' error) inside the front rim and outside the back rim.
-WALL_CLEARANCE_PX = 0.75
-#: Fewest pure wall pixels for the wall model; with fewer the back-rim
-#: windows keep the local outside level.
-MIN_WALL_PIXELS = 4
-
-
-def wall_level(img: np.ndarray, rims: RimPair) -> tuple[float, int]:
-    """Mean grey level of the hole's lit wall and the number of pixels used:
-    the pixels whose centres lie :data:`WALL_CLEARANCE_PX` inside the front
-    rim's image and as far outside the back rim's (the crescent between the
-    back-rim arc of the aperture and the front rim)."""
-    e = rims.front.to_ellipse()
-    h, w = img.shape
-    u0, u1 = max(int(e.cu - e.a - 2), 0), min(int(e.cu + e.a + 3), w)
-    v0, v1 = max(int(e.cv - e.a - 2), 0), min(int(e.cv + e.a + 3), h)
-    vv, uu = np.mgrid[v0:v1, u0:u1]
-    pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
-    d = [np.sum((pts - g.foot) * g.normals, axis=1) for g in (ellipse_local_geometry(c, pts) for c in rims)]
-    wall = (d[0] < -WALL_CLEARANCE_PX) & (d[1] > WALL_CLEARANCE_PX)
-    n = int(np.count_nonzero(wall))
-    return (float(np.mean(img[v0:v1, u0:u1].ravel()[wall])) if n else np.nan), n
-
-
-def _wall_targets(img, sums, centres, labels, rims, levels, out_level, h):
-    """Aperture areas of the back-rim windows with the lit wall modelled.
-
-    On the back-rim arc the outside of the aperture is first the hole's lit
-    wall (level ``L_w``, inside the front rim's image), then the front face
-    (``L_f``): ``S = L_in A + L_w (A_front - A) + L_f (N - A_front)`` with
-    ``A_front`` the window's area inside the front rim (its osculating
-    circle; the rims come from a first pose fit, to a few 0.01 px) and
-    ``L_w`` the mean of the pure wall pixels (:func:`wall_level`). Returns
-    the targets ``A`` (NaN off the back rim), ``L_w``, ``A_front`` and the
-    number of wall pixels, or ``(None, nan, None, n)`` with too few.
-    """
-    l_wall, n = wall_level(img, rims)
-    if n < MIN_WALL_PIXELS:
-        return None, np.nan, None, n
-    a_front = _front_disc_areas(rims, centres, h)
-    n_pix = (2 * h + 1) ** 2
-    target = _area_ratio(sums - out_level * n_pix - (l_wall - out_level) * a_front, levels.inside - l_wall)
-    return np.where(labels == 1, target, np.nan), l_wall, a_front, n
-
-
-#: Contrasts (grey levels) below this fraction of the inside level count as none.
-MIN_CONTRAST_FRACTION = 1e-3
-
-
-def _area_ratio(excess, contrast):
-    """``excess / contrast`` (the window's area inside the edge), NaN where the
-    contrast is below :data:`MIN_CONTRAST_FRACTION` of its scale (no division
-    by zero, no inf: the caller drops those windows)."""
-    contrast = np.broadcast_to(np.asarray(contrast, float), np.shape(excess))
-    scale = np.max(np.abs(contrast)) if contrast.size else 0.0
-    good = np.abs(contrast) > MIN_CONTRAST_FRACTION * max(scale, np.finfo(float).tiny)
-    return np.divide(excess, contrast, out=np.full(np.shape(excess), np.nan), where=good)
+def _shape_corrections(centres, geo, rho, h, conic, rims, labels):
+    """Per window, the area inside its ellipse (the coarse one, or the rim it
+    lies on) minus that inside the osculating circle the model uses
+    (:func:`estimate.moment_area.shape_correction`)."""
+    d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
+    if rims is None:
+        return shape_correction(conic, centres, d0, geo.normals, rho, h)
+    out = np.zeros(len(centres))
+    for lab, c in enumerate(rims):
+        sel = labels == lab
+        if np.any(sel):
+            out[sel] = shape_correction(c, centres[sel], d0[sel], geo.normals[sel], rho[sel], h)
+    return out
 
 
 def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None):
-    labels = None
-    if rims is None:
-        centres = boundary_pixels(conic, img.shape, margin=h + 1)
-        geo = ellipse_local_geometry(conic, centres.astype(np.float64))
-    else:
-        centres = aperture_boundary_pixels(rims, img.shape, margin=h + 1)
-        geo, _, labels = aperture_local_geometry(rims, centres.astype(np.float64))
+    centres, geo, labels = _geometry(img, conic, h, rims)
     rho = geo.radius if circular else np.full(len(centres), STRAIGHT_RADIUS_PX)
     rho = np.minimum(rho, STRAIGHT_RADIUS_PX)
     n_pix = (2 * h + 1) ** 2
@@ -285,35 +154,38 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
         out_level = np.where(use, loc, out_level)
         n_out = np.where(use, cnt, 0)
     contrast = levels.inside - out_level
-    sums = _window_sums(img, centres, h)
-    target = _area_ratio(sums - n_pix * out_level, contrast)
-    on_wall, a_front, l_wall, n_wall = np.zeros(len(centres), bool), np.zeros(len(centres)), np.nan, 0
-    if rims is not None and local_outside:
-        wall_target, l_wall, a_f, n_wall = _wall_targets(img, sums, centres, labels, rims, levels, out_level, h)
-        if wall_target is not None:
-            a_front = a_f
-            on_wall = np.isfinite(wall_target)
-            target = np.where(on_wall, wall_target, target)
-            contrast = np.where(on_wall, levels.inside - l_wall, contrast)
+    sums = window_sums(img, centres, h)
+    target = area_ratio(sums - n_pix * out_level, contrast)
+    wall = wall_model(img, sums, centres, labels, rims, levels, h) if rims is not None and local_outside else None
+    on_wall = np.zeros(len(centres), bool) if wall is None else wall.on_wall
+    if wall is not None:
+        target = np.where(on_wall, wall.target, target)
+        contrast = np.where(on_wall, wall.contrast, contrast)
+        n_out = np.where(on_wall, 0, n_out)  # the wall windows use the blob-wide face level
+    if circular:
+        # The boundary is the coarse ellipse (or the rim), not its osculating
+        # circle: the circle model then finds the ellipse's edge.
+        target = target - _shape_corrections(centres, geo, rho, h, conic, rims, labels)
     # A window without contrast (its local outside or wall level as bright as
     # the inside, as on a small, blurred or steep hole) locates no edge: drop it
     # rather than pass an infinite area to the solver.
     bad = ~np.isfinite(target)
-    d, ok = _solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur)
+    d, ok = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur)
     ok &= ~bad
     # Edge points whose window holds both sides of the boundary, unambiguously.
     ok &= np.abs(d) <= h - 0.5
     eps = 1e-3
-    slope = (_model_area(d + eps, geo.normals, rho, h) - _model_area(d - eps, geo.normals, rho, h)) / (2 * eps)
+    slope = (model_area(d + eps, geo.normals, rho, h) - model_area(d - eps, geo.normals, rho, h)) / (2 * eps)
     a_in = np.clip(target, 0, n_pix)
     # Window sum minus N L_out: the pixels' own noise, and (local level) the
     # level's, which the (N - M_out) pixels not used to estimate it share.
     var = a_in * levels.sigma_inside**2 + (n_pix - n_out - a_in).clip(0) * levels.sigma_outside**2
     var += np.where(n_out > 0, (n_pix - n_out) ** 2 / np.maximum(n_out, 1), 0.0) * levels.sigma_outside**2
+    if wall is not None:
+        var = np.where(on_wall, wall.var, var)
     # Dropped windows (no contrast) are excluded by ok; the floor keeps the division finite.
     sigma = np.sqrt(var) / (np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.maximum(slope, 1e-9))
-    gains, level_sigmas = _common_gains(target, contrast, slope, n_pix, n_out, on_wall, a_front, l_wall, n_wall,
-                                        levels)
+    gains, level_sigmas = _common_gains(target, contrast, slope, n_pix, n_out, wall, levels)
     xy = centres + d[:, None] * geo.normals
     arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
     per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(centres) / arc
@@ -325,38 +197,46 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
     )
 
 
-def _common_gains(target, contrast, slope, n_pix, n_out, on_wall, a_front, l_wall, n_wall, levels):
-    """Edge shifts (M, 3) per unit error of the inside, blob-wide outside and
-    wall levels, and those levels' standard deviations (3,).
+def _common_gains(target, contrast, slope, n_pix, n_out, wall, levels):
+    """Edge shifts (M, 3) per unit error of the inside, blob-wide outside
+    (face) and crescent-wide wall levels, and those levels' standard
+    deviations (3,).
 
     With ``A = (S - N L_o) / (L_i - L_o)`` the edge moves by ``dA / slope``:
     ``dA/dL_i = -A / C``, ``dA/dL_o = -(N - A) / C`` (only windows on the
     blob-wide outside level; a local level's noise is each window's own and
     already in ``sigma_px``); on the wall model
-    ``A = (S - N L_o - (L_w - L_o) A_f) / (L_i - L_w)``:
-    ``dA/dL_w = (A - A_f) / C``. One estimate of each level serves every
-    window of the boundary, so its error moves all the points together. The
-    wall level is a mean of ``n_wall`` pixels whose noise is interpolated
-    between the inside and outside pixel variances (photon transfer: the
-    variance is linear in the level).
+    ``A = (S - N L_f - (L_w - L_f) A_f) / (L_i - L_w)``:
+    ``dA/dL_f = -(N - A_f) / C`` and, for the windows on the crescent-wide
+    wall level, ``dA/dL_w = (A - A_f) / C`` (:mod:`estimate.edges_wall`). One
+    estimate of each level serves every window of the boundary, so its
+    error moves all the points together.
     """
     c = np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.sign(contrast + (contrast == 0))
     a = np.nan_to_num(target)
     s = np.maximum(slope, 1e-9)
     g_in = -a / (c * s)
-    g_out = np.where((n_out == 0) & ~on_wall, -(n_pix - a) / (c * s), 0.0)
-    g_wall = np.where(on_wall, (a - a_front) / (c * s), 0.0)
+    g_out = np.where(n_out == 0, -(n_pix - a) / (c * s), 0.0)
+    g_wall = np.zeros(len(a))
     s_in, s_out = levels.sigma_of_levels()
     s_wall = np.inf
-    if n_wall > 0 and np.isfinite(l_wall):
-        frac = (l_wall - levels.outside) / (levels.inside - levels.outside)
-        var = levels.sigma_outside**2 + frac * (levels.sigma_inside**2 - levels.sigma_outside**2)
-        s_wall = np.sqrt(max(var, 0.0) / n_wall)
+    if wall is not None:
+        g_out = np.where(wall.on_wall, -(n_pix - wall.a_front) / (c * s), g_out)
+        g_wall = np.where(wall.global_level, (a - wall.a_front) / (c * s), 0.0)
+        s_wall = wall.sigma_pixel / np.sqrt(wall.n_pixels)
     sig = np.array([s_in, s_out, s_wall])
     # A level no window depends on contributes nothing; an unknown one (inf) then 0.
     gains = np.column_stack([g_in, g_out, g_wall])
     used = np.any(gains != 0, axis=0)
     return gains, np.where(used & np.isfinite(sig), sig, 0.0)
+
+
+def _rim_levels(img: np.ndarray, levels, rims: RimPair, h: int):
+    """``levels`` with the outside (face) level and its noise taken from a
+    band outside the front rim's image rather than outside the aperture: on
+    the back-rim side the band beyond the aperture starts on the lit wall."""
+    face = blob_levels(img, rims.front, inner_px=h + 1.5, outer_px=h + 6.0)
+    return levels._replace(outside=face.outside, sigma_outside=face.sigma_outside, n_outside=face.n_outside)
 
 
 def moment_edges(
@@ -434,7 +314,8 @@ def moment_edges(
     if rims is not None:
         if not isinstance(rims, RimPair):
             raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
-        return check_count(_one_pass(img, conic, levels, h, circular, blur, local_outside, rims))
+        return check_count(_one_pass(img, conic, _rim_levels(img, levels, rims, h), h, circular, blur,
+                                     local_outside, rims))
     points = _one_pass(img, conic, levels, h, circular, blur)
     for _ in range(max(int(passes), 1) - 1):
         conic = fit_coarse_ellipse(check_count(points).xy)

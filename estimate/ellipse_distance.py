@@ -51,7 +51,7 @@ def _as_ellipse(conic_or_ellipse) -> Ellipse:
     return e
 
 
-def _root_u(z0: np.ndarray, z1: np.ndarray, r0: float) -> np.ndarray:
+def _root_u(z0: np.ndarray, z1: np.ndarray, r0) -> np.ndarray:
     """Root ``u`` of ``G`` for z0 >= 0, z1 > 0 (safeguarded Newton + geometric bisection)."""
     k = r0 - 1.0
 
@@ -95,31 +95,36 @@ def _root_u(z0: np.ndarray, z1: np.ndarray, r0: float) -> np.ndarray:
     return lo
 
 
-def foot_points_local(y0: np.ndarray, y1: np.ndarray, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+def foot_points_local(y0: np.ndarray, y1: np.ndarray, a, b) -> tuple[np.ndarray, np.ndarray]:
     """Closest points (x0, x1) on the axis-aligned ellipse ``x0^2/a^2 + x1^2/b^2 = 1``
-    to points (y0, y1), any signs and any order of ``a`` and ``b``."""
-    if a < b:  # work in the frame whose first axis is the major one
-        x1, x0 = foot_points_local(y1, y0, b, a)
-        return x0, x1
+    to points (y0, y1), any signs and any order of ``a`` and ``b``; ``a`` and
+    ``b`` are scalars or arrays broadcasting with the points (one ellipse per
+    point, as for a stack of ellipses)."""
+    y0, y1, a, b = (np.array(v, dtype=np.float64) for v in np.broadcast_arrays(y0, y1, a, b))
+    swap = a < b  # work in the frame whose first axis is the major one
+    y0[swap], y1[swap] = y1[swap], y0[swap].copy()
+    a[swap], b[swap] = b[swap], a[swap].copy()
     s0, s1 = np.where(y0 < 0, -1.0, 1.0), np.where(y1 < 0, -1.0, 1.0)
     y0, y1 = np.abs(y0), np.abs(y1)
     x0, x1 = np.empty_like(y0), np.empty_like(y1)
     on_axis = y1 == 0
     gen = ~on_axis
     if np.any(gen):
-        r0 = (a / b) ** 2
-        u = _root_u(y0[gen] / a, y1[gen] / b, r0)
+        r0 = (a[gen] / b[gen]) ** 2
+        u = _root_u(y0[gen] / a[gen], y1[gen] / b[gen], r0)
         x0[gen] = r0 * y0[gen] / (u + r0 - 1.0)
         x1[gen] = y1[gen] / u
     if np.any(on_axis):
         # y1 = 0: the foot leaves the axis when the point is inside the evolute's cusp.
-        ya = y0[on_axis]
-        numer, denom = a * ya, a * a - b * b
+        ya, aa, bb = y0[on_axis], a[on_axis], b[on_axis]
+        numer, denom = aa * ya, aa * aa - bb * bb
         inside = numer < denom
         xde = np.where(inside, numer / np.where(denom > 0, denom, 1.0), 1.0)
-        x0[on_axis] = a * xde
-        x1[on_axis] = b * np.sqrt(np.maximum(0.0, 1.0 - xde * xde))
-    return s0 * x0, s1 * x1
+        x0[on_axis] = aa * xde
+        x1[on_axis] = bb * np.sqrt(np.maximum(0.0, 1.0 - xde * xde))
+    x0, x1 = s0 * x0, s1 * x1
+    x0[swap], x1[swap] = x1[swap], x0[swap].copy()
+    return x0, x1
 
 
 def ellipse_distance(points, conic_or_ellipse) -> tuple[np.ndarray, np.ndarray]:

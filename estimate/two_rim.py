@@ -31,182 +31,36 @@ back rim on different sides and their residuals differ.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from ._errors import DegenerateConicError, FitDidNotConvergeError, InsufficientDataError, InvalidInputError
 from ._validate import as_finite_array, as_intrinsics, positive_scalar
-from .aperture import BACK_RIM, DROPPED, FRONT_RIM, aperture_arcs, nonnegative_scalar
-from .conic import Conic, ellipse_mask
-from .ellipse_distance import ellipse_distance
+from .aperture import BACK_RIM, DROPPED, FRONT_RIM, nonnegative_scalar
 from .fit_algebraic import fit_algebraic
-from .geometry import Circle, plane_basis
+from .geometry import Circle
 from .position import circle_pose
+from .two_rim_model import (  # noqa: F401  (re-exported: the model's public names)
+    CORNER_MARGIN_PX,
+    Distance,
+    RimSplit,
+    _Chart,
+    _check_distance,
+    _labels_at,
+    _residuals,
+    _signed_distance,
+    circle_cone,
+    common_mode_covariance,
+    rim_conics,
+    split_rims,
+)
 
-Distance = Literal["orthogonal", "sampson"]
-
-#: Points closer than this to a corner are not assigned to a rim: there both
-#: rims pass within a few noise sigmas and the assignment is a guess.
-CORNER_MARGIN_PX = 0.3
 #: Fewest points an arc of the aperture's boundary must keep.
 MIN_POINTS_PER_ARC = 3
 _MAX_OUTER = 10
 _CONTINUATION_STEPS = 4
-
-
-# -- forward model: rim conics and their derivatives -------------------------------
-def circle_cone(p: np.ndarray, n: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The cone ``C(p, n)`` (3, 3) of a circle and its derivatives
-    ``dC/dp_k`` and ``dC/dn_k`` (3, 3, 3), index k first."""
-    E = np.eye(3)
-    s = n @ p
-    S = np.outer(p, n) + np.outer(n, p)
-    nn = np.outer(n, n)
-    m = p @ p - r * r
-    C = s * s * E - s * S + m * nn
-    en = E[:, :, None] * n[None, None, :] + n[None, :, None] * E[:, None, :]  # e_k n^T + n e_k^T
-    ep = E[:, :, None] * p[None, None, :] + p[None, :, None] * E[:, None, :]  # e_k p^T + p e_k^T
-    dC_dp = 2 * s * n[:, None, None] * E - n[:, None, None] * S - s * en + 2 * p[:, None, None] * nn
-    dC_dn = 2 * s * p[:, None, None] * E - p[:, None, None] * S - s * ep + m * en
-    return C, dC_dp, dC_dn
-
-
-class _Chart(NamedTuple):
-    """Parameters ``(cx, cy, cz, alpha, beta[, t])``: normal ``n0 + alpha u + beta v``."""
-
-    n0: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    thickness: float  # used when t is not a parameter
-    estimate_t: bool
-
-    @classmethod
-    def at(cls, normal: np.ndarray, thickness: float, estimate_t: bool) -> "_Chart":
-        u, v = plane_basis(normal)
-        return cls(np.asarray(normal, float), u, v, thickness, estimate_t)
-
-    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        n_raw = self.n0 + x[3] * self.u + x[4] * self.v
-        return x[:3], n_raw, (x[5] if self.estimate_t else self.thickness)
-
-    def start(self, center: np.ndarray, thickness: float) -> np.ndarray:
-        return np.concatenate([center, [0.0, 0.0], [thickness] if self.estimate_t else []])
-
-
-def rim_conics(x: np.ndarray, chart: _Chart, radius: float, Kinv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unnormalised conics (2, 3, 3) of the front and back rim at parameters
-    ``x`` and their derivatives (2, P, 3, 3)."""
-    c, n_raw, t = chart.unpack(x)
-    norm = np.linalg.norm(n_raw)
-    nh = n_raw / norm
-    b = c - t * nh
-    Cf, dCf_dp, dCf_dn = circle_cone(c, n_raw, radius)
-    Cb, dCb_dp, dCb_dn = circle_cone(b, n_raw, radius)
-    db_dn = -t * (np.eye(3) - np.outer(nh, nh)) / norm  # (3 k, 3 j): d b_k / d n_j
-    dCb_dn = dCb_dn + np.einsum("kab,kj->jab", dCb_dp, db_dn)
-    dn = np.stack([chart.u, chart.v])  # d n_raw / d(alpha, beta)
-    d_front = [dCf_dp, np.einsum("kab,qk->qab", dCf_dn, dn)]
-    d_back = [dCb_dp, np.einsum("kab,qk->qab", dCb_dn, dn)]
-    if chart.estimate_t:
-        d_front.append(np.zeros((1, 3, 3)))
-        d_back.append(np.einsum("kab,k->ab", dCb_dp, -nh)[None])
-    C = np.stack([Cf, Cb])
-    dC = np.stack([np.concatenate(d_front), np.concatenate(d_back)])
-    Q = Kinv.T @ C @ Kinv
-    dQ = Kinv.T @ dC @ Kinv
-    return Q, dQ
-
-
-# -- distances ------------------------------------------------------------------------
-def _homogeneous(points: np.ndarray) -> np.ndarray:
-    return np.column_stack([points, np.ones(len(points))])
-
-
-def _signed_distance(points: np.ndarray, Q: np.ndarray, dQ: np.ndarray | None, distance: Distance):
-    """Signed distances (M,) (> 0 outside) of points to the conic ``Q`` and their
-    derivatives (M, P) for the conic derivatives ``dQ`` (P, 3, 3)."""
-    h = _homogeneous(points)
-    if distance == "orthogonal":
-        d, feet = ellipse_distance(points, Conic(Q))
-        hf = _homogeneous(feet)
-        if dQ is None:
-            return d, None
-        grad = 2 * np.linalg.norm((hf @ Q)[:, :2], axis=1)
-        return d, np.einsum("ma,pab,mb->mp", hf, dQ, hf) / grad[:, None]
-    q = h @ Q
-    val = np.einsum("ma,ma->m", h, q)
-    w = q[:, :2]
-    nw = np.linalg.norm(w, axis=1)
-    d = val / (2 * nw)
-    if dQ is None:
-        return d, None
-    dQh = np.einsum("pab,mb->mpa", dQ, h)
-    dval = np.einsum("ma,mpa->mp", h, dQh)
-    dnw = np.einsum("ma,mpa->mp", w, dQh[:, :, :2]) / nw[:, None]
-    return d, dval / (2 * nw[:, None]) - (val / (2 * nw * nw))[:, None] * dnw
-
-
-# -- splitting the boundary into its two rims ---------------------------------------
-class RimSplit(NamedTuple):
-    """Per-point rim labels (:data:`FRONT_RIM`, :data:`BACK_RIM`, or
-    :data:`DROPPED` within the corner margin), the signed distances (N, 2)
-    to the front and back rim (px, > 0 outside), the corners (k, 2), and
-    how many points were dropped."""
-
-    labels: np.ndarray
-    distances: np.ndarray
-    corners: np.ndarray
-    n_dropped: int
-
-
-def split_rims(
-    points,
-    front_conic: Conic,
-    back_conic: Conic,
-    corner_margin_px: float = CORNER_MARGIN_PX,
-    distance: Distance = "orthogonal",
-) -> RimSplit:
-    """Assign edge points to the front-rim or the back-rim arc of an aperture.
-
-    The aperture is ``{F_front <= 0} & {F_back <= 0}``, so its signed distance
-    is ``max(d_front, d_back)`` (exactly inside; outside, except in the wedges
-    beyond the corners): each point goes to the rim that attains the maximum.
-    For a point inside both ellipses, as on a boundary with small noise, that
-    is the nearer rim. Points within ``corner_margin_px`` of a corner are
-    ambiguous and labelled :data:`DROPPED`.
-
-    Parameters
-    ----------
-    points : (N, 2) array
-        Undistorted pixel points.
-    front_conic, back_conic : Conic
-        Rim images at the current pose.
-    corner_margin_px : float
-        Radius around each corner in which points are dropped.
-    distance : {"orthogonal", "sampson"}
-        Exact orthogonal distance or Sampson's first-order approximation.
-    """
-    pts = as_finite_array(points, "points", (None, 2))
-    margin = nonnegative_scalar(corner_margin_px, "corner_margin_px")
-    _check_distance(distance)
-    d = np.column_stack(
-        [_signed_distance(pts, conic.matrix, None, distance)[0] for conic in (front_conic, back_conic)]
-    )
-    if front_conic == back_conic:  # thickness 0: one ellipse, one rim
-        return RimSplit(np.full(len(pts), FRONT_RIM, np.int8), d, np.empty((0, 2)), 0)
-    corners = aperture_arcs(front_conic, back_conic)[2]
-    labels = np.where(d[:, 0] >= d[:, 1], FRONT_RIM, BACK_RIM).astype(np.int8)
-    if len(corners):
-        near = np.min(np.linalg.norm(pts[:, None, :] - corners[None], axis=2), axis=1) < margin
-        labels[near] = DROPPED
-    return RimSplit(labels, d, corners, int(np.sum(labels == DROPPED)))
-
-
-def _check_distance(distance: str) -> None:
-    if distance not in ("orthogonal", "sampson"):
-        raise InvalidInputError(f"distance must be 'orthogonal' or 'sampson', got {distance!r}")
 
 
 # -- the fit ----------------------------------------------------------------------------
@@ -274,28 +128,6 @@ class _Solution(NamedTuple):
     n_iter: int
     n_nfev: int
     converged: bool
-
-
-def _residuals(x, pts, labels, chart, radius, Kinv, distance):
-    Q, dQ = rim_conics(x, chart, radius, Kinv)
-    r = np.empty(len(pts))
-    J = np.empty((len(pts), len(x)))
-    for rim in (FRONT_RIM, BACK_RIM):
-        sel = labels == rim
-        if np.any(sel):
-            # Sampson's distance is defined for any conic, so the LM may pass through poses
-            # whose rim images are not ellipses; the exact distance needs an ellipse.
-            if distance == "orthogonal" and not ellipse_mask(Q[rim] / np.linalg.norm(Q[rim])):
-                raise DegenerateConicError("a rim's image is not an ellipse at this pose")
-            r[sel], J[sel] = _signed_distance(pts[sel], Q[rim], dQ[rim], distance)
-    return r, J
-
-
-def _labels_at(x, chart, radius, Kinv, pts, margin, distance) -> np.ndarray:
-    Q, _ = rim_conics(x, chart, radius, Kinv)
-    if chart.unpack(x)[2] == 0:
-        return np.full(len(pts), FRONT_RIM, np.int8)
-    return split_rims(pts, Conic(Q[0]), Conic(Q[1]), margin, distance).labels
 
 
 def _check_arcs(labels: np.ndarray, n_params: int, estimate_t: bool) -> None:
@@ -528,43 +360,6 @@ def _result(best, other, rms, order, pts, Kinv, radius, sigma, distance) -> TwoR
         other_branch=None if other is None else _circles(other, radius)[0],
         other_branch_rms_px=None if other is None else rms[order[1]],
     )
-
-
-def common_mode_covariance(fit: TwoRimFit, points, K, gains, sigmas, distance: Distance = "orthogonal") -> np.ndarray:
-    """Parameter covariance (P, P) from errors common to all points of a fit.
-
-    Each of k common errors (e.g. a grey level the edge detector estimated
-    once for the whole boundary) with standard deviation ``sigmas[j]`` moves
-    every point along its normal by ``gains[:, j]`` per unit error, so it
-    changes the residuals by ``g_j`` together; to first order the fit moves
-    by ``-(J^T J)^-1 J^T g_j``, and the covariance is
-    ``sum_j sigma_j^2 dx_j dx_j^T`` (the errors independent of each other
-    and of the points' own noise, so it adds to :attr:`TwoRimFit.covariance`).
-
-    Parameters
-    ----------
-    fit : TwoRimFit
-        The fit, on exactly ``points``.
-    points : (N, 2) array
-        The points it was fitted to (undistorted pixels).
-    K : (3, 3) array
-        Intrinsics.
-    gains : (N, k) array
-        Shift (px) of each point along its outward normal per unit error.
-    sigmas : (k,) array
-        Standard deviations of the k errors.
-    """
-    pts = as_finite_array(points, "points", (None, 2))
-    g = as_finite_array(gains, "gains", (len(pts), None))
-    sig = as_finite_array(sigmas, "sigmas", (g.shape[1],))
-    u, v = fit.normal_basis
-    w = fit.front.normal - (fit.front.normal @ u) * u - (fit.front.normal @ v) * v
-    chart = _Chart(w / np.linalg.norm(w), u, v, fit.thickness_mm, fit.thickness_sigma_mm is not None)
-    keep = fit.labels != DROPPED
-    _, J = _residuals(fit.params, pts[keep], fit.labels[keep], chart, fit.front.radius,
-                      np.linalg.inv(as_intrinsics(K)), distance)
-    dx = np.linalg.lstsq(J, g[keep] * sig[None, :], rcond=None)[0]  # (P, k)
-    return dx @ dx.T
 
 
 __all__ = ["TwoRimFit", "common_mode_covariance", "RimSplit", "fit_two_rim_pose", "split_rims", "circle_cone", "rim_conics"]

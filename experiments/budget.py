@@ -25,22 +25,32 @@ nominal plate (central difference on the same edge points). The thickness
 sweep also records the single-ellipse pipeline's errors, which the hole
 walls bias.
 
-The combined run (Monte Carlo) draws the analytic path's inputs only; the
-render inputs enter the GUM combination (root sum of squares) through their
-rows.
+Two combined runs (Monte Carlo, all inputs drawn at their u(x_i) at once)
+check the root-sum-of-squares combination: the analytic run (many cheap
+trials, the analytic inputs only: a thin rim, no renderer) and the combined
+render run (:func:`experiments.budget_render.run_combined_render_trial`:
+``run.combined_render_trials`` renders of the one-hole 6 mm plate, each with
+its own drawn wall reflectance, defocus and assumed-thickness error, and the
+analytic inputs applied to its measured edge points). The render run holds
+every input of the table, including the interactions the linear combination
+leaves out, but few trials (each is a render): its RMS has a relative
+standard uncertainty of about ``1 / sqrt(2 N)``. Defocus is drawn as
+``|N(0, u)|`` (a blur diameter is never negative; its RMS is ``u``).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ._errors import ConfigError
+from .budget_checks import check_visibility  # noqa: F401  (re-exported)
 from .budget_trial import OUTPUTS, run_trial
 from .store import Trial, TrialStore
 
@@ -76,8 +86,7 @@ def nominal_setup(cfg: dict) -> dict[str, Any]:
 def render_setup(cfg: dict, factor: str, value: float) -> dict[str, Any]:
     """The nominal set-up of a render trial (the real plate's thickness, the
     nominal wall albedo, no blur) with ``factor`` set to ``value``."""
-    s = nominal_setup(cfg)
-    s["thickness_mm"] = cfg["plate"]["thickness_mm"]
+    s = render_setup_nominal(cfg)
     s[factor] = float(value)
     return s
 
@@ -109,12 +118,13 @@ class BudgetPlan:
 
     sweeps: dict[str, list[tuple[float, list[Trial]]]]
     combined: list[Trial]
+    combined_render: list[Trial] = dataclasses.field(default_factory=list)
 
     @property
     def trials(self) -> list[Trial]:
         """All trials in a fixed order."""
         out = [t for points in self.sweeps.values() for _, ts in points for t in ts]
-        return out + list(self.combined)
+        return out + list(self.combined) + list(self.combined_render)
 
 
 def plan_budget(cfg: dict) -> BudgetPlan:
@@ -150,63 +160,33 @@ def plan_budget(cfg: dict) -> BudgetPlan:
             s[name] = float(rng.normal(0.0, u[name]))
         combined.append(Trial({"kind": "combined", "factor": "all", "value": float(k), "setup": s, **common},
                               _seed(base, "combined", k)))
-    return BudgetPlan(sweeps, combined)
+    return BudgetPlan(sweeps, combined, plan_combined_render(cfg, rcommon))
 
 
-def check_visibility(cfg: dict, plan: BudgetPlan) -> None:
-    """Raise :class:`ConfigError` unless every distinct set-up of the plan puts
-    the whole rim in front of the camera and inside the image."""
-    from .budget_trial import rim_pixels, true_circle
-
-    W, H = cfg["camera"]["width_px"], cfg["camera"]["height_px"]
-    seen: set[str] = set()
-    for trial in [plan.sweeps[f][0][1][0] for f in plan.sweeps] + plan.trials:
-        s = trial.params["setup"]
-        if trial.params["kind"] == "render":
-            _check_window(cfg, s)
-            continue
-        tag = repr(sorted((k, v) for k, v in s.items() if k != "edge_noise_px"))
-        if tag in seen:
-            continue
-        seen.add(tag)
-        key = _culprit(trial, s, cfg)
-        points = true_circle(s).points(64)
-        if np.any(points[:, 2] <= 0):
-            raise ConfigError(key, f"the hole is (partly) behind the camera (z = {points[:, 2].min():.4g} mm)")
-        uv = rim_pixels(s, 64)
-        lo, hi = uv.min(axis=0), uv.max(axis=0)
-        if lo[0] < -0.5 or lo[1] < -0.5 or hi[0] > W - 0.5 or hi[1] > H - 0.5:
-            raise ConfigError(key, f"the camera cannot see the plate's hole: its image spans u in [{lo[0]:.1f}, "
-                                   f"{hi[0]:.1f}], v in [{lo[1]:.1f}, {hi[1]:.1f}] px, outside the {W} x {H} image "
-                                   f"(camera.*, plate.distance_mm, plate.offset_mm, plate.tilt_deg)")
+def plan_combined_render(cfg: dict, rcommon: dict) -> list[Trial]:
+    """The combined render run's trials (module docstring): every input drawn
+    at its u(x_i) around the render trials' nominal set-up."""
+    base, u = cfg["run"]["seed"], cfg["uncertainty"]
+    out = []
+    for k in range(int(cfg["run"]["combined_render_trials"])):
+        rng = np.random.default_rng(_seed(base, "combined-render-inputs", k))
+        s = render_setup_nominal(cfg)
+        s["wall_reflectance"] = float(np.clip(rng.normal(s["wall_reflectance"], u["wall_reflectance"]), 0.0, 1.0))
+        s["defocus_px"] = float(abs(rng.normal(0.0, u["defocus_px"])))
+        s["thickness_error_mm"] = float(rng.normal(0.0, u["thickness_mm"]))
+        s["edge_noise_px"] = u["edge_noise_px"]
+        for name in ("distortion_k1", "calib_fx_rel", "calib_cx_px"):
+            s[name] = float(rng.normal(0.0, u[name]))
+        out.append(Trial({"kind": "combined_render", "factor": "all", "value": float(k), "setup": s, **rcommon},
+                         _seed(base, "combined-render", k) % 2**31))
+    return out
 
 
-def _check_window(cfg: dict, s: dict) -> None:
-    """The render window must lie in the image and hold the hole's image with a margin."""
-    from .budget_render import window
-    from .budget_trial import rim_pixels
-
-    W, H = cfg["camera"]["width_px"], cfg["camera"]["height_px"]
-    w, h = (int(v) for v in cfg["render"]["window_px"])
-    u0, v0 = window(s, (w, h))
-    if u0 < 0 or v0 < 0 or u0 + w > W or v0 + h > H:
-        raise ConfigError("render.window_px", f"the {w} x {h} window around the hole (corner ({u0}, {v0})) leaves "
-                                              f"the {W} x {H} image")
-    uv = rim_pixels(dict(s, distortion_k1=0.0), 64) - [u0, v0]
-    margin = 8.0 + float(s["defocus_px"])
-    if uv.min() < margin or np.max(uv[:, 0]) > w - 1 - margin or np.max(uv[:, 1]) > h - 1 - margin:
-        raise ConfigError("render.window_px", f"the hole's image (u in [{uv[:, 0].min():.1f}, {uv[:, 0].max():.1f}], "
-                                              f"v in [{uv[:, 1].min():.1f}, {uv[:, 1].max():.1f}] px in the window) "
-                                              f"does not fit the {w} x {h} window with a {margin:g} px margin")
-
-
-def _culprit(trial: Trial, s: dict, cfg: dict) -> str:
-    p = trial.params
-    if p["kind"] == "sweep" and p["factor"] in ("tilt_deg", "feature_size_px", "distortion_k1", "calib_fx_rel",
-                                                 "calib_cx_px") and p["value"] != 0.0 \
-            and p["value"] != cfg["plate"].get(p["factor"]):
-        return f"sweeps.{p['factor']}"
-    return "plate.offset_mm" if any(cfg["plate"]["offset_mm"]) else "plate.distance_mm"
+def render_setup_nominal(cfg: dict) -> dict[str, Any]:
+    """The render trials' nominal set-up: the real plate's thickness, the nominal wall albedo, no blur."""
+    s = nominal_setup(cfg)
+    s["thickness_mm"] = cfg["plate"]["thickness_mm"]
+    return s
 
 
 # --- analysis ---------------------------------------------------------------------------
@@ -273,7 +253,17 @@ def budget_rows(cfg: dict, plan: BudgetPlan, results: dict[str, dict]) -> list[d
                      "share": 1.0 if total > 0 else 0.0, "note": ""})
         rows.append({"output": out, "input": f"combined run (Monte Carlo RMS, {len(mc)} trials)", "description": "",
                      "role": "", "unit": UNITS[out], "u_x": None, "c": None, "c_unit": "", "u_i": rms(mc),
-                     "share": None, "note": "all error sources drawn at their u(x_i) at once"})
+                     "share": None, "note": "the analytic inputs drawn at their u(x_i) at once (thin rim, no renderer)"})
+        mr = [results[t.key][out] for t in plan.combined_render]
+        n_wrong = int(sum(results[t.key].get("chain_branch_wrong", 0.0) for t in plan.combined_render))
+        if mr:
+            rows.append({"output": out, "input": f"combined render run (Monte Carlo RMS, {len(mr)} trials)",
+                         "description": "", "role": "", "unit": UNITS[out], "u_x": None, "c": None, "c_unit": "",
+                         "u_i": rms(mr), "share": None,
+                         "note": f"every input, the render ones included, drawn at once on the rendered "
+                                 f"{cfg['plate']['thickness_mm']:g} mm plate, the branch nearest the truth (the "
+                                 f"chain's own single-hole choice was the other branch in {n_wrong}); relative u "
+                                 f"of this RMS about {1.0 / math.sqrt(2 * len(mr)):.0%}"})
     return rows
 
 
@@ -330,12 +320,17 @@ def run_budget(config: Path | str | None = None, out: Path | str = "out/budget",
 
 def budget_trial(params: dict, seed: int) -> dict[str, float]:
     """One trial of the budget: the render path for ``kind == "render"``
-    (:func:`experiments.budget_render.run_render_trial`), else the analytic one
+    (:func:`experiments.budget_render.run_render_trial`), the combined render
+    run for ``"combined_render"``, else the analytic one
     (:func:`experiments.budget_trial.run_trial`)."""
     if params["kind"] == "render":
         from .budget_render import run_render_trial
 
         return run_render_trial(params, seed)
+    if params["kind"] == "combined_render":
+        from .budget_render import run_combined_render_trial
+
+        return run_combined_render_trial(params, seed)
     return run_trial(params, seed)
 
 

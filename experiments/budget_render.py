@@ -51,6 +51,8 @@ from .budget_trial import OUTPUTS, intrinsics, pose_errors, true_circle
 RENDER_FACTORS = ("thickness_mm", "wall_reflectance", "defocus_px")
 #: Central-difference step (mm) of the assumed thickness.
 DT_MM = 0.25
+#: A two-rim normal this far (deg) from the truth is the other branch of the closed form.
+BRANCH_DEG = 5.0
 
 
 def focus_for_blur(blur_px: float, depth_mm: float, fx_px: float, focal_length_mm: float, f_number: float) -> float:
@@ -114,6 +116,32 @@ def _errors(circle, truth, prefix: str = "") -> dict[str, float]:
     return {prefix + k: v for k, v in pose_errors(circle, truth).items()}
 
 
+def _measure_rendered(params: dict, seed: int):
+    """Render (or read from the cache) one trial's scene and measure its hole:
+    ``(measurement, truth front rim, scene)``; the chain's failure is an
+    :class:`ExperimentError` naming the trial."""
+    import estimate
+    import render
+
+    from ._errors import ExperimentError
+    from .frame_cache import cached_render, cache_root, frame_key
+
+    s, opt = params["setup"], params["render"]
+    scene = render_scene(s, opt)
+    spp = int(opt["spp"])
+    cached_render(scene, spp=spp, seed=seed)
+    frame = render.Frame.load(cache_root() / frame_key(scene, spp, seed, render.DEFAULT_VARIANT))
+    p = scene.plate
+    cam = estimate.CameraModel(scene.camera.K, scene.camera.distortion, (scene.camera.width, scene.camera.height))
+    plate = estimate.PlateModel(1, 1, p.pitch_x_mm, p.pitch_y_mm, p.hole_radius_mm, p.thickness_mm)
+    try:
+        (m,) = estimate.measure(frame.image, cam, plate, method=params["fit_method"], detector="gradient")
+    except (estimate.EstimateError, ValueError) as exc:
+        raise ExperimentError(f"render trial {s['thickness_mm']} mm / {s['wall_reflectance']} / "
+                              f"{s['defocus_px']} px: the chain failed: {type(exc).__name__}: {exc}") from exc
+    return m, frame, scene
+
+
 def run_render_trial(params: dict, seed: int) -> dict[str, float]:
     """Render (or read from the cache) and measure one hole (module docstring).
 
@@ -135,26 +163,11 @@ def run_render_trial(params: dict, seed: int) -> dict[str, float]:
         thick plate, ``dthickness_<output>`` (per mm of assumed thickness).
     """
     import estimate
-    import render
 
-    from ._errors import ExperimentError
-    from .frame_cache import cached_render, cache_root, frame_key
-
-    s, opt = params["setup"], params["render"]
-    scene = render_scene(s, opt)
-    spp = int(opt["spp"])
-    cached_render(scene, spp=spp, seed=seed)
-    frame = render.Frame.load(cache_root() / frame_key(scene, spp, seed, render.DEFAULT_VARIANT))
+    m, frame, scene = _measure_rendered(params, seed)
     truth = frame.truth.hole(0, 0).front
     K = scene.camera.K
     p = scene.plate
-    cam = estimate.CameraModel(K, scene.camera.distortion, (scene.camera.width, scene.camera.height))
-    plate = estimate.PlateModel(1, 1, p.pitch_x_mm, p.pitch_y_mm, p.hole_radius_mm, p.thickness_mm)
-    try:
-        (m,) = estimate.measure(frame.image, cam, plate, method=params["fit_method"], detector="gradient")
-    except (estimate.EstimateError, ValueError) as exc:
-        raise ExperimentError(f"render trial {s['thickness_mm']} mm / {s['wall_reflectance']} / "
-                              f"{s['defocus_px']} px: the chain failed: {type(exc).__name__}: {exc}") from exc
     single = min(m.candidates, key=lambda c: pose_errors(c, truth)["normal_error_deg"])
     chosen = m.two_rim.front if m.two_rim is not None and p.thickness_mm > 0 else single
     out = {**_errors(chosen, truth), **_errors(single, truth, "single_")}
@@ -173,6 +186,61 @@ def run_render_trial(params: dict, seed: int) -> dict[str, float]:
     return out
 
 
+def run_combined_render_trial(params: dict, seed: int) -> dict[str, float]:
+    """One trial of the combined render run: every input of the budget drawn at once.
+
+    The one-hole plate is rendered with the trial's drawn wall reflectance and
+    defocus (``setup``) and measured by :func:`estimate.measure`; then, on its
+    undistorted edge points, the analytic path's inputs act as they do there:
+    the lens's ``distortion_k1`` applied and left uncompensated, Gaussian edge
+    noise of ``edge_noise_px`` per axis (seeded by ``seed``: the render is
+    noiseless), and the two-rim fit given the perturbed intrinsics
+    (``calib_fx_rel``, ``calib_cx_px``) and the plate thickness plus the drawn
+    ``thickness_error_mm``, refitted from the chain's pose and from both
+    closed-form branches, the one nearest the truth kept (as on the analytic
+    path). Returns the three outputs against the frame's truth and
+    ``chain_branch_wrong`` (1 where the chain's own two-rim pose was the other
+    branch of the two-fold ambiguity).
+    """
+    import estimate
+    from estimate.distortion import distort_pixels
+
+    from ._errors import ExperimentError
+
+    s = params["setup"]
+    m, frame, scene = _measure_rendered(params, seed)
+    if m.two_rim is None:
+        raise ExperimentError(f"combined render trial {params.get('value')}: no two-rim fit of the rendered hole")
+    truth = frame.truth.hole(0, 0).front
+    K = np.asarray(scene.camera.K, float)
+    p = scene.plate
+    pts = np.asarray(m.edges_undistorted[m.used], float)
+    if s["distortion_k1"] != 0.0:
+        pts = distort_pixels(pts, K, (s["distortion_k1"], 0.0, 0.0, 0.0, 0.0))
+    rng = np.random.default_rng(seed)
+    if s["edge_noise_px"] > 0:
+        pts = pts + rng.normal(0.0, s["edge_noise_px"], pts.shape)
+    K_assumed = K.copy()
+    K_assumed[0, 0] *= 1.0 + s["calib_fx_rel"]
+    K_assumed[0, 2] += s["calib_cx_px"]
+    fits, failures = [], []
+    for start in [m.two_rim.front, *m.candidates]:
+        try:
+            fits.append(estimate.fit_two_rim_pose(pts, K_assumed, p.hole_radius_mm,
+                                                  p.thickness_mm + s["thickness_error_mm"], start).front)
+        except estimate.EstimateError as exc:
+            failures.append(f"{type(exc).__name__}: {exc}")
+    if not fits:
+        raise ExperimentError(f"combined render trial {params.get('value')}: every two-rim refit failed: "
+                              f"{'; '.join(failures)}")
+    # one hole cannot resolve the closed form's two-fold ambiguity (the paper needs a second
+    # circle or view): as on the analytic path, the branch nearest the truth is kept, and
+    # whether the chain's own choice was the other one is recorded
+    best = min(fits, key=lambda c: pose_errors(c, truth)["normal_error_deg"])
+    wrong = pose_errors(m.two_rim.front, truth)["normal_error_deg"] > BRANCH_DEG
+    return {**_errors(best, truth), "chain_branch_wrong": float(wrong)}
+
+
 def render_options(cfg: dict) -> dict:
     """The ``[render]`` section as the trial wants it."""
     r = cfg["render"]
@@ -181,4 +249,4 @@ def render_options(cfg: dict) -> dict:
             "sensor": r["sensor"]}
 
 
-__all__ = ["RENDER_FACTORS", "run_render_trial", "render_scene", "focus_for_blur", "blur_px", "render_options"]
+__all__ = ["RENDER_FACTORS", "run_render_trial", "run_combined_render_trial", "render_scene", "focus_for_blur", "blur_px", "render_options"]

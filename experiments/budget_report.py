@@ -30,9 +30,15 @@ def budget_markdown(cfg: dict, rows: list[dict]) -> str:
              f"{cfg['render']['sensor']} sensor -> estimate.measure, gradient edges, two-rim fit -> errors "
              "against the frame's exact truth). The thickness row's coefficient is the derivative in the "
              "thickness the two-rim model assumes. Contributions u_i = |c_i| u(x_i); shares of the combined "
-             "variance assume uncorrelated inputs. The Monte Carlo combined run draws the analytic inputs only.",
+             "variance assume uncorrelated inputs. Two Monte Carlo combined runs check the root sum of squares: "
+             "the analytic run draws the analytic inputs (edge noise, distortion, calibration) on a thin rim; the "
+             "combined render run draws every input at once, the render ones included (wall reflectance, defocus "
+             "as |N(0, u)|, the assumed thickness), each trial a render of the one-hole plate measured by "
+             "estimate.measure with the analytic inputs applied to its edge points and its two-rim fit. The "
+             "render run has few trials (one render each): its RMS is good to about 1/sqrt(2N).",
              f"Quick run: {cfg['run']['quick']}; trials per random sweep point: {cfg['run']['trials_per_point']}; "
-             f"combined run: {cfg['run']['combined_trials']} trials; seed {cfg['run']['seed']}.", ""]
+             f"combined run: {cfg['run']['combined_trials']} trials; combined render run: "
+             f"{cfg['run']['combined_render_trials']} trials; seed {cfg['run']['seed']}.", ""]
     for out in OUTPUTS:
         sub = [r for r in rows if r["output"] == out]
         table = [[_md_value(r.get(c)) if c != "share" or r.get(c) is None else f"{100 * r[c]:.1f} %"

@@ -73,11 +73,13 @@ sensor = "ccd_1990"   # render.SENSOR_PRESETS name, made noiseless (edge noise i
 seed = 20240601
 trials_per_point = 16
 combined_trials = 200
+combined_render_trials = 32  # the combined render run: every input drawn, one render each
 
 [quick]
 # --quick: every sweep keeps its first, middle and last value
 trials_per_point = 2
 combined_trials = 6
+combined_render_trials = 2
 """
 
 #: Keys whose values must be > 0 (or >= 0 for lists of sweep values, see below).
@@ -89,7 +91,8 @@ NON_NEGATIVE = {"plate.thickness_mm", "uncertainty.edge_noise_px", "uncertainty.
                 "uncertainty.calib_fx_rel", "uncertainty.calib_cx_px", "uncertainty.thickness_mm",
                 "uncertainty.defocus_px", "uncertainty.wall_reflectance", "plate.wall_reflectance",
                 "sweeps.wall_reflectance", "sweeps.edge_noise_px", "sweeps.feature_size_px", "sweeps.thickness_mm",
-                "sweeps.defocus_px", "sweeps.calib_fx_rel", "sweeps.calib_cx_px"}
+                "sweeps.defocus_px", "sweeps.calib_fx_rel", "sweeps.calib_cx_px", "run.combined_render_trials",
+                "quick.combined_render_trials"}
 STRICTLY_POSITIVE_LISTS = {"sweeps.feature_size_px"}
 FIT_METHODS = ("geometric", "hyper", "algebraic")
 
@@ -198,6 +201,7 @@ def load_config(path: Path | str | None = None, quick: bool = False) -> dict[str
     if quick:
         cfg["run"]["trials_per_point"] = cfg["quick"]["trials_per_point"]
         cfg["run"]["combined_trials"] = cfg["quick"]["combined_trials"]
+        cfg["run"]["combined_render_trials"] = cfg["quick"]["combined_render_trials"]
         cfg["sweeps"] = {k: _thin(v) for k, v in cfg["sweeps"].items()}
     cfg["run"]["quick"] = bool(quick)
     return cfg

@@ -26,6 +26,23 @@ import numpy as np
 
 import estimate
 
+from .section_va_geometry import (  # noqa: F401  (re-exported: the algebra of Section V-A)
+    PRINTED_SCALE,
+    aligned,
+    camera_cone,
+    circle_world_cone,
+    cone_from_quadratic,
+    ellipse_conic,
+    image_coefficients,
+    intrinsics,
+    nearest_branch,
+    paper_ellipse,
+    quadric_coefficients,
+    sphere_cone,
+    world_to_camera_quadric,
+)
+from .section_va_typos import TYPOS_SUMMARY, typo_checks  # noqa: F401  (re-exported)
+
 SQRT3 = np.sqrt(3.0)
 #: Rotation and translation of V-A-1's T_w (camera -> world: X_w = R_w X_c + t_w).
 R_W = np.array([[SQRT3 / 4, SQRT3 / 2, -0.25], [0.75, -0.5, -SQRT3 / 4], [-0.5, 0.0, -SQRT3 / 2]])
@@ -42,10 +59,6 @@ PRINTED_ELLIPSE = {
     "V-A-2": (103.661, -173.205, 160.770, -37.062, -300.000, 267.904),
     "V-A-3": (300.0, -200.0, 255.0, -720.0, -900.0, 1800.0),
 }
-#: Scale of the paper's printed world-frame cones relative to
-#: ``(z_v x - z x_v)^2 + (z_v y - z y_v)^2 - r^2 (z_v - z)^2`` (V-A-1 divides by 4)
-#: and of the sphere's cone relative to ``(|C|^2 - r^2)|X|^2 - (C.X)^2`` (1/5).
-PRINTED_SCALE = {"V-A-1": 0.25, "V-A-2": 1.0, "V-A-3": 0.2}
 
 
 @dataclass(frozen=True)
@@ -100,86 +113,6 @@ class Comparison:
 
 
 # --- helpers ------------------------------------------------------------------------
-
-def ellipse_conic(coefficients) -> estimate.Conic:
-    """The :class:`estimate.Conic` of ``A x^2 + B xy + C y^2 + D x + E y + F = 0``."""
-    return estimate.Conic.from_coefficients(*coefficients)
-
-
-def paper_ellipse(coefficients) -> tuple[float, ...]:
-    """``(a', h', b', g', f', d')`` of eq. 1 from ``(A, B, C, D, E, F)``."""
-    A, B, C, D, E, F = coefficients
-    return (A, B / 2, C, D / 2, E / 2, F)
-
-
-def intrinsics(e: float) -> np.ndarray:
-    """The paper's image frame as intrinsics: ``diag(e, e, 1)``."""
-    return np.diag([e, e, 1.0])
-
-
-def camera_cone(coefficients, e: float) -> np.ndarray:
-    """The cone (4x4 quadric) in the camera frame (vertex at the origin), from
-    eq. 3 with vertex ``(0, 0, -e)`` translated by T2 (eq. 14) and divided by
-    ``e^2``, the scale at which the paper prints it."""
-    k = estimate.paper_cone_coefficients(paper_ellipse(coefficients), (0.0, 0.0, -e))
-    M = np.array([[k["a"], k["h"], k["g"], k["u"]], [k["h"], k["b"], k["f"], k["v"]],
-                  [k["g"], k["f"], k["c"], k["w"]], [k["u"], k["v"], k["w"], k["d"]]])
-    T2 = np.eye(4)
-    T2[2, 3] = -e  # image-frame point = camera-frame point + vertex
-    return T2.T @ M @ T2 / e**2
-
-
-def cone_from_quadratic(Q3: np.ndarray) -> np.ndarray:
-    """A vertex-at-origin 4x4 quadric from its 3x3 quadratic part."""
-    M = np.zeros((4, 4))
-    M[:3, :3] = Q3
-    return M
-
-
-def circle_world_cone(vertex: np.ndarray, radius: float) -> np.ndarray:
-    """Quadratic part, as a 4x4 quadric in the world frame, of the cone through
-    the circle ``x^2 + y^2 = r^2, z = 0`` with its vertex at ``vertex`` (eq. 2):
-    ``(z_v x - z x_v)^2 + (z_v y - z y_v)^2 - r^2 (z_v - z)^2 = 0``."""
-    xv, yv, zv = vertex
-    rows = np.array([[zv, 0.0, -xv, 0.0], [0.0, zv, -yv, 0.0]])
-    plane = np.array([0.0, 0.0, -1.0, zv])
-    return rows.T @ rows - radius**2 * np.outer(plane, plane)
-
-
-def world_to_camera_quadric(M_w: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """A quadric of the world frame in the camera frame, for ``X_w = R X_c + t``."""
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, t
-    return T.T @ M_w @ T
-
-
-def quadric_coefficients(M: np.ndarray) -> dict[str, float]:
-    """``a, b, c, 2f, 2g, 2h, 2u, 2v, 2w, d`` of ``a x^2 + b y^2 + c z^2 + 2f yz +
-    2g zx + 2h xy + 2u x + 2v y + 2w z + d = 0``."""
-    return {"a": M[0, 0], "b": M[1, 1], "c": M[2, 2], "2f": 2 * M[1, 2], "2g": 2 * M[0, 2],
-            "2h": 2 * M[0, 1], "2u": 2 * M[0, 3], "2v": 2 * M[1, 3], "2w": 2 * M[2, 3], "d": M[3, 3]}
-
-
-def image_coefficients(M_cam: np.ndarray, e: float) -> tuple[float, ...]:
-    """The image ellipse ``(A, B, C, D, E, F)`` at the image plane ``z_c = e`` of a
-    vertex-at-origin cone, at the paper's printed scale (times ``e^2``)."""
-    K = intrinsics(e)
-    Kinv = np.linalg.inv(K)
-    Q = Kinv.T @ M_cam[:3, :3] @ Kinv * e**2
-    return (Q[0, 0], 2 * Q[0, 1], Q[1, 1], 2 * Q[0, 2], 2 * Q[1, 2], Q[2, 2])
-
-
-def aligned(vector: np.ndarray, printed) -> np.ndarray:
-    """``vector`` with the sign that best matches ``printed`` (eigenvectors are
-    defined up to sign)."""
-    v = np.asarray(vector, dtype=float)
-    return v if v @ np.asarray(printed, dtype=float) >= 0 else -v
-
-
-def nearest_branch(circles, normal) -> estimate.Circle:
-    """The candidate circle whose normal is closest (up to sign) to ``normal``."""
-    return max(circles, key=lambda c: abs(c.normal @ np.asarray(normal)))
-
 
 def _vector_rows(exp: str, name: str, printed, decimals: int, from_printed, from_setup, **kw) -> list[Comparison]:
     out = []
@@ -385,13 +318,6 @@ def _two_view_rows(exp: str, sol_p, sol_s) -> list[Comparison]:
 
 # --- V-A-3 ---------------------------------------------------------------------------
 
-def sphere_cone(center: np.ndarray, radius: float) -> np.ndarray:
-    """The enveloping cone of a sphere seen from the origin (eq. 54), as a
-    4x4 quadric at the paper's printed scale: ``(|C|^2 - r^2) |X|^2 - (C.X)^2``."""
-    C = np.asarray(center, dtype=float)
-    return cone_from_quadratic(PRINTED_SCALE["V-A-3"] * ((C @ C - radius**2) * np.eye(3) - np.outer(C, C)))
-
-
 def experiment_va3() -> list[Comparison]:
     """V-A-3, a sphere: the cone, lambdas, z'_o (eq. 56), T1's axis column, the centre."""
     exp, e = "V-A-3", FOCAL_VA3
@@ -425,43 +351,6 @@ def experiment_va3() -> list[Comparison]:
     s_s = estimate.sphere_center(ellipse_conic(setup_ell), K, SPHERE_RADIUS)
     rows += _vector_rows(exp, "P_c (sphere centre)", SPHERE_CENTER, 3, s_p.center, s_s.center)
     return rows
-
-
-# --- typos the report states, each recomputed -------------------------------------
-
-def typo_checks() -> dict[str, bool]:
-    """Numerical evidence behind every typo claim (True = the claim holds)."""
-    T1 = np.array([[-0.413957, 0.836516, -0.358998], [0.875989, 0.258819, -0.407009], [-0.247554, -0.482963, -0.839919]])
-    va3_T1 = np.array([[0.427144, 0.427144, 0.455842], [0.533930, 0.533930, 0.569803], [-0.729704, -0.729704, 0.683763]])
-    cone3 = sphere_cone(SPHERE_CENTER, SPHERE_RADIUS)[:3, :3]
-    eig_vec = va3_T1[:, 0]
-    return {
-        "V-A-1 f' = -88.726 so 2v < 0": PRINTED_ELLIPSE["V-A-1"][4] < 0,
-        "V-A-1 T1 (+0.421367, 0, 0.906890) = (-0.5, 0, -0.866025)":
-            bool(np.allclose(T1 @ [0.421367, 0, 0.906890], [-0.5, 0, -0.866025], atol=2e-6)),
-        "V-A-1 T1 (-0.421367, 0, 0.906890) = (-0.1511, -0.7382, -0.6574)":
-            bool(np.allclose(T1 @ [-0.421367, 0, 0.906890], [-0.1511, -0.7382, -0.6574], atol=1e-4)),
-        "V-A-2 2 x 267.904 = 535.808": abs(2 * 267.904 - 535.808) < 1e-9,
-        "V-A-3 T1 columns 1 and 2 identical": bool(np.array_equal(va3_T1[:, 0], va3_T1[:, 1])),
-        "V-A-3 T1 column 1 is in the degenerate eigenspace (eigenvalue 380)":
-            bool(np.allclose(cone3 @ eig_vec, 380 * eig_vec, atol=2e-3)),
-        "V-A-3 axis column = (20, 25, 30)/43.875":
-            bool(np.allclose(va3_T1[:, 2], SPHERE_CENTER / 43.875, atol=1e-6)),
-    }
-
-
-TYPOS_SUMMARY = (
-    "V-A-1, step 1: the printed 2v = +177.452 should be -177.452 (f' of the ellipse is -88.726).",
-    "V-A-1, step 4: T1 is applied to (-0.421367, 0, 0.906890), but (-0.5, 0, -0.866025) is T1 (+0.421367, 0, "
-    "0.906890); the printed sign gives V12 = (-0.1511, -0.7382, -0.6574).",
-    "V-A-2, set-up: the world cone's 2w = 450.744 should be 405.744 = 32 (30 - 10 sqrt 3) (digits transposed).",
-    "V-A-2, step 1: the printed 2g = +37.062 should be -37.062, and 2w = 535.801 should be 535.808 = 2 x 267.904.",
-    "V-A-3, set-up: the sphere's equation says (y_c - 20) where the set-up (and the printed cone) has 25.",
-    "V-A-3, results: the coefficient list says b = 225 where the cone (and the image ellipse) has 255.",
-    "V-A-3, results: T1 has two identical columns (0.427144, 0.533930, -0.729704); lambda1 = lambda2, so any "
-    "orthonormal basis of that eigenspace works, and only the axis column (0.455842, 0.569803, 0.683763) = "
-    "(20, 25, 30)/43.875 matters.",
-)
 
 
 #: Decimals of the printed image conics' coefficients (A..F); V-A-3's are exact integers.

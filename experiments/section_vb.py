@@ -32,7 +32,12 @@ Pipeline (:func:`run_section_vb`):
    two-rim fit (first order, its own covariance) and the calibration covariance
    propagated by central differences through the whole chain (undistortion,
    fit, world mapping), jointly for every circle and the reference, so the
-   correlations the calibration induces between them are kept;
+   correlations the calibration induces between them are kept; and the edge
+   detector's offset (Type B, :mod:`experiments.section_vb_offset`), measured
+   on independent renders and carried through the calibration (which the
+   same detector's edge points bias), and the measuring chain's own bias on
+   those renders with the true camera (Type B,
+   :mod:`experiments.section_vb_bias`), common to the six circles;
 5. the tilt sweep (:func:`tilt_sweep`): the plate rendered at several tilts and
    measured with the calibrated camera; normal and depth error against the truth.
 
@@ -56,6 +61,7 @@ import numpy as np
 from ._errors import ExperimentError
 from .section_vb_setup import (  # noqa: F401  (re-exported: the job's public set-up)
     _orient_ids,
+    code_version,
     DISTANCE_MM,
     PAPER_REFERENCE_DEG,
     PAPER_TABLE1,
@@ -75,18 +81,21 @@ from .section_vb_setup import (  # noqa: F401  (re-exported: the job's public se
 )
 from .section_vb_circles import (  # noqa: F401  (re-exported)
     CircleResults,
-    EdgeOffset,
     _calib_parts,
     _circle_outputs,
     _truth_vector,
-    arc_labels,
-    bias_covariance,
     circle_uncertainties,
-    edge_offset,
     paper_angles_deg,
-    signed_offsets,
     table2_holes,
     to_world,
+)
+from .section_vb_bias import ChainBias, floor_hole_scatter, independent_bias, method_covariance  # noqa: F401
+from .section_vb_offset import (  # noqa: F401  (re-exported)
+    EdgeOffset,
+    arc_labels,
+    edge_offset,
+    offset_covariance,
+    signed_offsets,
 )
 
 
@@ -141,7 +150,7 @@ def tilt_sweep(cfg: SectionVBConfig, cal, root: Path) -> list[TiltPoint]:
     for k, tilt in enumerate(tqdm(cfg.tilts_deg, desc="tilt sweep", disable=not cfg.progress, leave=False)):
         scene = scaled_scene(cfg, tilt_reference_deg(tilt))
         seed = cfg.seed + 100 + k
-        key = _hash({"frame": frame_key(scene, cfg.tilt_spp, seed, render.DEFAULT_VARIANT),
+        key = _hash({"frame": frame_key(scene, cfg.tilt_spp, seed, render.DEFAULT_VARIANT), "code": code_version(),
                      "K": np.asarray(cal.K).tolist(), "dist": np.asarray(cal.dist_coeffs).tolist(),
                      "detector": cfg.detector})
         path = root / "tilt" / f"{key}.json"
@@ -170,6 +179,7 @@ class SectionVBResult:
     grid_ids_mirrored: bool
     timings_s: dict
     edge_offset: EdgeOffset | None = None
+    chain_bias: ChainBias | None = None
 
 
 def run_section_vb(out: Path, cfg: SectionVBConfig | None = None) -> SectionVBResult:
@@ -190,20 +200,24 @@ def run_section_vb(out: Path, cfg: SectionVBConfig | None = None) -> SectionVBRe
     cal, info = calibrate_stage_views(frames, cfg.stage_offsets_mm, cfg, out)
     timings["calibrate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    offset = edge_offset(cfg, out)
+    offset, chain = independent_bias(cfg, out)
     timings["edge_offset_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     scene, frame = scenes[0], frames[0]
     by_hole, failures, flipped = measure_frame(frame.image, cal.K, cal.dist_coeffs, scene, cfg.detector)
     circles = circle_uncertainties(by_hole, table2_holes(scene), cal, scene, cfg.progress)
-    names, theta, unpack = _calib_parts(cal)
-    circles.cov_bias = bias_covariance(circles.measurements, circles.holes, circles.fits, offset, unpack, theta)
+    circles.cov_bias, circles.offset_jacobian = offset_covariance(circles.measurements, circles.holes, circles.fits,
+                                                                  offset, cal, info["offset_shifts"])
+    _, theta, unpack = _calib_parts(cal)
+    R_cal = unpack(theta)[2]  # world = R^T (camera - t)
+    circles.cov_edge = floor_hole_scatter(circles.cov_edge, len(circles.holes), R_cal, chain)
+    circles.cov_method = method_covariance(len(circles.holes), R_cal, chain)
     timings["measure_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     tilts = tilt_sweep(cfg, cal, out)
     timings["tilt_sweep_s"] = time.perf_counter() - t0
     info = dict(info, measure_failures=[f.reason for f in failures])
-    return SectionVBResult(cfg, scene, frame, cal, info, circles, tilts, flipped, timings, offset)
+    return SectionVBResult(cfg, scene, frame, cal, info, circles, tilts, flipped, timings, offset, chain)
 
 
 __all__ = ["SectionVBConfig", "SectionVBResult", "CircleResults", "TiltPoint", "run_section_vb",

@@ -1,22 +1,20 @@
 """Section V-B, one circle at a time: each Table II circle's outputs (angles
-of its normal, world-frame centre) and their standard uncertainties (edge
-noise through the two-rim fit, the calibration covariance by central
-differences), and the Type B edge offset measured on independent renders.
-The job is :mod:`experiments.section_vb`.
+of its normal, world-frame centre) and their standard uncertainties from the
+edge noise (the two-rim fit's covariance) and from the calibration's
+covariance (central differences of the whole chain). The edge detector's
+offset (Type B) is :mod:`experiments.section_vb_offset`; the job is
+:mod:`experiments.section_vb`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from ._errors import ExperimentError
-from .section_vb_setup import SectionVBConfig, TABLE2_XY_MM, WORLD_Z_MM, _hash, frames_for, measure_frame, scaled_scene, tilt_reference_deg
+from .section_vb_setup import TABLE2_XY_MM, WORLD_Z_MM
 
 
 # --------------------------------------------------------------------------- one circle
@@ -76,6 +74,14 @@ def _circle_outputs(points_distorted, K, dist, R, t, radius, thickness, start):
     return np.concatenate([paper_angles_deg(fit.front.normal), to_world(fit.front.center, R, t)]), fit
 
 
+def hole_points(m) -> np.ndarray:
+    """All edge points (distorted px) of one :class:`estimate.Measurement`, the
+    ones near the aperture's corners included: the chain's own fit drops those
+    (``m.used``), but on the quick 320 x 240 frames dropping them doubled the
+    depth scatter of the Table II circles (up to 5 mm against 1-3 mm)."""
+    return np.asarray(m.edges.xy, float)
+
+
 def _fit_output_jacobian(fit, R) -> np.ndarray:
     """d(angles [deg], world xyz) / d(two-rim params c (3), a, b) (6, 5)."""
     c, n = fit.front.center, fit.front.normal
@@ -107,13 +113,23 @@ class CircleResults:
     truth: np.ndarray
     fits: list = field(default_factory=list)
     measurements: dict = field(default_factory=dict)
-    #: Covariance of the edge detector's systematic offset (Type B, common to all circles).
+    #: Covariance of the edge detector's systematic offset (Type B) through the
+    #: calibration (:mod:`experiments.section_vb_offset`): common to all circles and the reference.
     cov_bias: np.ndarray | None = None
+    #: d values / d (front-arc, back-arc offset) (n_out, 2), per px, through the calibration.
+    offset_jacobian: np.ndarray | None = None
+    #: Covariance of the measuring chain's bias on independent renders (Type B,
+    #: :mod:`experiments.section_vb_bias`): common to the circles, not the reference.
+    cov_method: np.ndarray | None = None
 
     @property
     def cov(self) -> np.ndarray:
+        """The combined covariance: every component present."""
         out = self.cov_edge + self.cov_calib
-        return out if self.cov_bias is None else out + self.cov_bias
+        for extra in (self.cov_bias, self.cov_method):
+            if extra is not None:
+                out = out + extra
+        return out
 
     def ref_slice(self) -> slice:
         return slice(0, 3)
@@ -142,18 +158,20 @@ def circle_uncertainties(measurements: dict, holes, cal, scene, progress: bool =
     if missing:
         raise ExperimentError(f"holes {missing} of Table II were not measured")
 
-    def outputs(th, starts=None):
+    def outputs(th, starts):
         Kt, dt, Rt, tt = unpack(th)
         ref = paper_angles_deg(Rt[:, 2])
         vals, fits = [ref], []
         for i, h in enumerate(holes):
-            start = None if starts is None else starts[i].front
-            v, fit = _circle_outputs(measurements[h].edges.xy, Kt, dt, Rt, tt, radius, thick, start)
+            v, fit = _circle_outputs(hole_points(measurements[h]), Kt, dt, Rt, tt, radius, thick, starts[i])
             vals.append(v)
             fits.append(fit)
         return np.concatenate(vals), fits
 
-    y0, fits = outputs(theta)
+    # start from the chain's own pose: its branch was chosen by the plate's coplanarity,
+    # which a lone refit from both branches (smaller residual) does not reproduce
+    y0, fits = outputs(theta, [None if measurements[h].two_rim is None else measurements[h].two_rim.front
+                               for h in holes])
     n_out = len(y0)
     cov_edge = np.zeros((n_out, n_out))
     for i, fit in enumerate(fits):
@@ -167,157 +185,12 @@ def circle_uncertainties(measurements: dict, holes, cal, scene, progress: bool =
         tp, tm = theta.copy(), theta.copy()
         tp[j] += h
         tm[j] -= h
-        J[:, j] = (outputs(tp, fits)[0] - outputs(tm, fits)[0]) / (2 * h)
+        starts = [f.front for f in fits]
+        J[:, j] = (outputs(tp, starts)[0] - outputs(tm, starts)[0]) / (2 * h)
     cov_calib = J @ Sigma @ J.T
     truth = _truth_vector(scene, holes)
     return CircleResults(list(holes), y0, cov_edge, 0.5 * (cov_calib + cov_calib.T), truth, fits,
                          {h: measurements[h] for h in holes})
-
-
-# --------------------------------------------------------------------------- edge offset (Type B)
-def _nearest_on_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """The nearest point of the closed polyline ``poly`` to each of ``points``."""
-    from scipy.spatial import cKDTree
-
-    a, b = poly, np.roll(poly, -1, axis=0)
-    _, idx = cKDTree(a).query(points, k=3)
-    best, near = np.full(len(points), np.inf), np.zeros_like(points)
-    for j in np.concatenate([idx, (idx - 1) % len(a)], axis=1).T:
-        ab = b[j] - a[j]
-        t = np.clip(np.einsum("ij,ij->i", points - a[j], ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
-        q = a[j] + t[:, None] * ab
-        d = np.linalg.norm(points - q, axis=1)
-        better = d < best
-        best[better], near[better] = d[better], q[better]
-    return near
-
-
-def arc_labels(points: np.ndarray, front_px: np.ndarray, back_px: np.ndarray) -> np.ndarray:
-    """0 for the points nearer the front rim's image curve, 1 for the back rim's."""
-    df = np.linalg.norm(points - _nearest_on_polyline(points, front_px), axis=1)
-    db = np.linalg.norm(points - _nearest_on_polyline(points, back_px), axis=1)
-    return (db < df).astype(int)
-
-
-def signed_offsets(points: np.ndarray, curve_px: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """Signed distance (px) of each point from ``curve_px``: > 0 outside (away from ``centre``)."""
-    q = _nearest_on_polyline(points, curve_px)
-    d = np.linalg.norm(points - q, axis=1)
-    return np.where(np.linalg.norm(points - centre, axis=1) >= np.linalg.norm(q - centre, axis=1), d, -d)
-
-
-@dataclass(frozen=True)
-class EdgeOffset:
-    """The edge detector's mean signed offset per arc (px, > 0 outward) from
-    frames with known truth that are not the measured frame: ``offset_px``
-    (front arc, back arc), ``u_offset_px`` their Type A standard uncertainties
-    (scatter of the per-hole means / sqrt(holes)), ``n_holes`` and the frames'
-    tilts. ``u_type_b_px = sqrt(offset^2 + u^2)`` is the standard uncertainty
-    the uncorrected offset contributes (GUM F.2.4.5: a known bias left
-    uncorrected, added to the uncertainty)."""
-
-    offset_px: tuple[float, float]
-    u_offset_px: tuple[float, float]
-    n_holes: int
-    tilts_deg: tuple[float, ...]
-
-    @property
-    def u_type_b_px(self) -> tuple[float, float]:
-        return tuple(float(math.hypot(b, u)) for b, u in zip(self.offset_px, self.u_offset_px))
-
-    def to_dict(self) -> dict:
-        return dict(dataclasses.asdict(self), u_type_b_px=list(self.u_type_b_px))
-
-
-def edge_offset(cfg: SectionVBConfig, root: Path) -> EdgeOffset:
-    """Measure :class:`EdgeOffset` on renders of the plate at ``cfg.bias_tilts_deg``
-    (seeds ``cfg.seed + 500 + k``, never the measured frame's), each hole's edge
-    points (true camera: the offset is the detector's, not the calibration's)
-    against its exact distorted rim images; cached under ``root``."""
-    import render
-
-    from .frame_cache import frame_key
-    from .report import write_json
-
-    scenes = [scaled_scene(cfg, tilt_reference_deg(t)) for t in cfg.bias_tilts_deg]
-    seeds = [cfg.seed + 500 + k for k in range(len(scenes))]
-    key = _hash({"frames": [frame_key(sc, cfg.spp, sd, render.DEFAULT_VARIANT) for sc, sd in zip(scenes, seeds)],
-                 "detector": cfg.detector, "v": 1})
-    path = root / f"edge_offset_{key}.json"
-    if path.is_file():
-        d = json.loads(path.read_text())
-        return EdgeOffset(tuple(d["offset_px"]), tuple(d["u_offset_px"]), d["n_holes"], tuple(d["tilts_deg"]))
-    per_hole = []  # (front mean, back mean) per hole
-    for sc, sd in zip(scenes, seeds):
-        (frame,) = frames_for([sc], cfg.spp, sd, root / "frames", False, "")
-        by_hole, _, _ = measure_frame(frame.image, sc.camera.K, sc.camera.distortion, sc, cfg.detector)
-        for h, m in by_hole.items():
-            tr = frame.truth.hole(*h)
-            pts = np.asarray(m.edges.xy, float)
-            lab = arc_labels(pts, tr.front_boundary_px, tr.back_boundary_px)
-            centre = tr.aperture_boundary_px.mean(axis=0)
-            means = []
-            for arc, curve in ((0, tr.front_boundary_px), (1, tr.back_boundary_px)):
-                sel = lab == arc
-                means.append(float(np.mean(signed_offsets(pts[sel], curve, centre))) if sel.sum() >= 5 else np.nan)
-            per_hole.append(means)
-    a = np.array(per_hole, float)
-    off, u = [], []
-    for k in range(2):
-        col = a[:, k][np.isfinite(a[:, k])]
-        if len(col) < 2:
-            raise ExperimentError("edge offset: fewer than two holes with a measurable arc")
-        off.append(float(col.mean()))
-        u.append(float(col.std(ddof=1) / math.sqrt(len(col))))
-    result = EdgeOffset(tuple(off), tuple(u), int(len(a)), tuple(float(t) for t in cfg.bias_tilts_deg))
-    write_json(path, result.to_dict())
-    return result
-
-
-def _shift_outward(points: np.ndarray, labels: np.ndarray, delta: tuple[float, float]) -> np.ndarray:
-    """Move each point ``delta[label]`` px away from the points' centroid."""
-    c = points.mean(axis=0)
-    r = points - c
-    r /= np.linalg.norm(r, axis=1, keepdims=True)
-    return points + np.asarray(delta, float)[labels][:, None] * r
-
-
-def bias_covariance(measurements: dict, holes, fits, offset: EdgeOffset, unpack, theta) -> np.ndarray:
-    """Covariance of the outputs from the uncorrected edge offset: central
-    differences of the chain in a common outward shift of each arc's points
-    (labels from the fitted rims' images), ``J diag(u_B^2) J^T``; the shift is
-    common to every hole, so the circles (and their average) are fully correlated."""
-    K, dist, R, t = unpack(theta)
-    labels = {}
-    for h, fit in zip(holes, fits):
-        pts = np.asarray(measurements[h].edges.xy, float)
-        labels[h] = arc_labels(pts, _distorted_rim(fit.front, K, dist), _distorted_rim(fit.back, K, dist))
-    radius = fits[0].front.radius
-    cols = []
-    for arc in range(2):
-        h_px = 0.05
-        vals = []
-        for sgn in (1.0, -1.0):
-            delta = [0.0, 0.0]
-            delta[arc] = sgn * h_px
-            out = [np.zeros(3)]  # the reference (calibration) does not see the test frame's edges
-            for h, fit in zip(holes, fits):
-                pts = _shift_outward(np.asarray(measurements[h].edges.xy, float), labels[h], tuple(delta))
-                v, _ = _circle_outputs(pts, K, dist, R, t, radius, fit.thickness_mm, fit.front)
-                out.append(v)
-            vals.append(np.concatenate(out))
-        J = (vals[0] - vals[1]) / (2 * h_px)
-        J[:3] = 0.0
-        cols.append(J)
-    J = np.column_stack(cols)
-    return J @ np.diag(np.square(offset.u_type_b_px)) @ J.T
-
-
-def _distorted_rim(circle, K, dist, n: int = 360) -> np.ndarray:
-    from estimate.distortion import distort_pixels
-    from estimate.projection import project_points
-
-    return distort_pixels(project_points(circle.points(n), K), K, dist)
 
 
 def _truth_vector(scene, holes) -> np.ndarray:

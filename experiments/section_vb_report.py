@@ -1,137 +1,24 @@
-"""Tables I and II, the figures and the claims of Section V-B, written to disk.
+"""Section V-B written to disk: Tables I and II (Markdown, JSON, CSV) with their
+uncertainty budgets, the figures, the calibration and the report's summary.
 
-Every number here is computed from a :class:`experiments.section_vb.SectionVBResult`
-except the paper's printed values (``PAPER_TABLE1``, ``PAPER_TABLE2``), which
-are quoted beside ours as such.
-
-Standard uncertainties of the averages (GUM, JCGM 100:2008): the random part
-(edge noise, render and sensor noise, which differ from hole to hole) is
-evaluated both by propagation (the two-rim fits' covariances) and as Type A
-from the scatter of the six circles (``s / sqrt(6)``); the larger is used. The
-calibration is common to all six circles and to the reference, so its part is
-propagated with the full covariance of the calibration (the correlations it
-induces between reference and estimates are kept); the two parts add in
-quadrature.
+The numbers are :mod:`experiments.section_vb_tables`' (which documents how
+each standard uncertainty is made); the figures are
+:mod:`experiments.section_vb_figures`'.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
-from .report import markdown_table, new_figure, save_figure, write_csv, write_json, write_markdown
-from .section_vb import PAPER_TABLE1, PAPER_TABLE2, SectionVBResult
+from .report import markdown_table, write_csv, write_json, write_markdown
+from .section_vb import SectionVBResult
+from .section_vb_figures import GROSS_DEG, figure_image, figure_tilt, tilt_rows  # noqa: F401  (re-exported)
+from .section_vb_tables import ANGLES, AXES, COMPONENTS, claims, table1, table2  # noqa: F401  (re-exported)
 
-ANGLES = ("alpha", "beta", "gamma")
-#: A normal error above this (deg) is counted as gross (the two-rim fit kept the wrong branch).
-GROSS_DEG = 5.0
-AXES = ("x", "y", "z")
-
-
-def _weighted(cov: np.ndarray | None, w: np.ndarray) -> float:
-    if cov is None:
-        return 0.0
-    return float(math.sqrt(max(w @ cov @ w, 0.0)))
-
-
-def _common(c, w: np.ndarray) -> float:
-    """The common (fully correlated) part: calibration and the edge offset (Type B)."""
-    return math.hypot(_weighted(c.cov_calib, w), _weighted(c.cov_bias, w))
-
-
-def _weights(n_out: int, idx_plus, idx_minus, scale_minus: float) -> np.ndarray:
-    w = np.zeros(n_out)
-    for i in idx_plus:
-        w[i] += 1.0
-    for i in idx_minus:
-        w[i] -= scale_minus
-    return w
-
-
-def table1(r: SectionVBResult) -> dict:
-    """Table I: angles per circle, reference (calibration; exact), average, deviations, with u."""
-    c = r.circles
-    n = len(c.holes)
-    u_tot = np.sqrt(np.diag(c.cov))
-    rows = []
-    circ = np.array([c.values[c.circle_slice(i)][:3] for i in range(n)])
-    u_circ = np.array([u_tot[c.circle_slice(i)][:3] for i in range(n)])
-    ref, u_ref = c.values[:3], u_tot[:3]
-    truth = c.truth[:3]
-    avg = circ.mean(axis=0)
-    dev, u_dev, u_avg, type_a, dev_truth, u_bias = [], [], [], [], [], []
-    for k in range(3):
-        idx = [3 + 6 * i + k for i in range(n)]
-        w_avg = _weights(len(c.values), [], idx, -1.0 / n)  # +1/n each
-        w_dev = _weights(len(c.values), [k], idx, 1.0 / n)  # ref - mean
-        s_a = float(np.std(circ[:, k], ddof=1) / math.sqrt(n))
-        rand = max(s_a, _weighted(c.cov_edge, w_avg))
-        type_a.append(s_a)
-        u_avg.append(math.hypot(rand, _common(c, w_avg)))
-        u_dev.append(math.hypot(rand, _common(c, w_dev)))
-        u_bias.append(_weighted(c.cov_bias, w_dev))
-        dev.append(float(ref[k] - avg[k]))
-        dev_truth.append(float(truth[k] - avg[k]))
-    for i in range(n):
-        rows.append({"row": f"Circle {i + 1}", "hole": list(c.holes[i]), "estimate_deg": circ[i].tolist(),
-                     "u_deg": u_circ[i].tolist(), "paper_deg": list(PAPER_TABLE1["circles"][i])})
-    return {
-        "reference_calibration": {"estimate_deg": ref.tolist(), "u_deg": u_ref.tolist(),
-                                  "paper_deg": list(PAPER_TABLE1["reference"])},
-        "reference_truth_deg": truth.tolist(),
-        "circles": rows,
-        "average": {"estimate_deg": avg.tolist(), "u_deg": u_avg, "type_a_u_deg": type_a,
-                    "paper_deg": list(PAPER_TABLE1["average"])},
-        "deviation": {"signed_deg": dev, "abs_deg": [abs(d) for d in dev], "u_deg": u_dev,
-                      "u_edge_offset_deg": u_bias,
-                      "paper_deg": list(PAPER_TABLE1["deviation"]),
-                      "vs_truth_abs_deg": [abs(d) for d in dev_truth]},
-        "angle_convention": "angles of the normal pointing into the plate (gamma near 0), as the paper's",
-    }
-
-
-def table2(r: SectionVBResult) -> dict:
-    """Table II: world-frame centres, reference and estimated, with u; deviations."""
-    c = r.circles
-    n = len(c.holes)
-    u_tot = np.sqrt(np.diag(c.cov))
-    est = np.array([c.values[c.circle_slice(i)][3:] for i in range(n)])
-    u_est = np.array([u_tot[c.circle_slice(i)][3:] for i in range(n)])
-    ref = np.array([c.truth[c.circle_slice(i)][3:] for i in range(n)])
-    err = est - ref
-    D = np.abs(err).mean(axis=0)
-    u_rms = np.sqrt(np.mean(u_est**2, axis=0))
-    mean_err, u_mean, u_bias = [], [], []
-    for k in range(3):
-        idx = [3 + 6 * i + 3 + k for i in range(n)]
-        w = _weights(len(c.values), [], idx, -1.0 / n)
-        rand = max(float(np.std(err[:, k], ddof=1) / math.sqrt(n)), _weighted(c.cov_edge, w))
-        mean_err.append(float(err[:, k].mean()))
-        u_mean.append(math.hypot(rand, _common(c, w)))
-        u_bias.append(_weighted(c.cov_bias, w))
-    rows = [{"circle": i + 1, "hole": list(c.holes[i]), "reference_mm": ref[i].tolist(), "estimate_mm": est[i].tolist(),
-             "u_mm": u_est[i].tolist(), "paper_estimate_mm": list(PAPER_TABLE2["estimated"][i])} for i in range(n)]
-    return {"circles": rows,
-            "deviation": {"mean_abs_mm": D.tolist(), "u_rms_mm": u_rms.tolist(), "paper_mm": list(PAPER_TABLE2["deviation"]),
-                          "mean_signed_mm": mean_err, "u_mean_signed_mm": u_mean,
-                          "u_edge_offset_mm": u_bias},
-            "world_frame": "plate frame at stage position 0, shifted so that the front face (circle centres) is at z = 10 mm"}
-
-
-def claims(t1: dict, t2: dict) -> dict:
-    """The two facts the issue asks for, computed."""
-    d1, u1, p1 = t1["deviation"]["abs_deg"], t1["deviation"]["u_deg"], t1["deviation"]["paper_deg"]
-    d2, u2, p2 = t2["deviation"]["mean_abs_mm"], t2["deviation"]["u_rms_mm"], t2["deviation"]["paper_mm"]
-    return {
-        "orientation_smaller_than_paper": [bool(d < p) for d, p in zip(d1, p1)],
-        "position_smaller_than_paper": [bool(d < p) for d, p in zip(d2, p2)],
-        "orientation_within_3u": [bool(d <= 3 * u) for d, u in zip(d1, u1)],
-        "position_within_3u": [bool(d <= 3 * u) for d, u in zip(d2, u2)],
-        "orientation_z": [d / u if u > 0 else float("inf") for d, u in zip(d1, u1)],
-        "position_z": [d / u if u > 0 else float("inf") for d, u in zip(d2, u2)],
-    }
+#: Column names of the uncertainty components.
+COMPONENT_LABELS = {"edge": "u_edge", "calib": "u_calib", "offset": "u_offset", "method": "u_method", "c": "u_c"}
 
 
 # --------------------------------------------------------------------------- Markdown and CSV
@@ -140,6 +27,7 @@ def _pm(v: float, u: float, d: int = 2) -> str:
 
 
 def table1_markdown(t1: dict) -> str:
+    """Table I: each value ± its combined standard uncertainty u_c, the paper's beside it."""
     hdr = ["Angles", "α (deg)", "β (deg)", "γ (deg)", "paper α", "paper β", "paper γ"]
     rc = t1["reference_calibration"]
     rows = [["Reference (calibration)"] + [_pm(v, u, 3) for v, u in zip(rc["estimate_deg"], rc["u_deg"])] + rc["paper_deg"],
@@ -156,7 +44,22 @@ def table1_markdown(t1: dict) -> str:
     return markdown_table(hdr, rows)
 
 
+def _component_cells(u: dict, k: int, d: int = 3) -> list[str]:
+    return [f"{u[name][k]:.{d}f}" for name in COMPONENTS]
+
+
+def table1_uncertainty_markdown(t1: dict) -> str:
+    """Table I's standard uncertainties by component (deg): u_edge, u_calib, u_offset, u_c per angle."""
+    hdr = ["Angles"] + [f"{COMPONENT_LABELS[n]} {g}" for g in ("α", "β", "γ") for n in COMPONENTS]
+    items = [("Reference (calibration)", t1["reference_calibration"])]
+    items += [(f"{c['row']} (hole {tuple(c['hole'])})", c) for c in t1["circles"]]
+    items += [("Average angles", t1["average"]), ("Average deviations |ref − avg|", t1["deviation"])]
+    rows = [[name] + [x for k in range(3) for x in _component_cells(item["u_components_deg"], k)] for name, item in items]
+    return markdown_table(hdr, rows)
+
+
 def table2_markdown(t2: dict) -> str:
+    """Table II: each estimate ± its combined standard uncertainty u_c, the paper's beside it."""
     hdr = ["Circle", "hole"] + [f"{a} {k}" for a in AXES for k in ("ref (mm)", "est (mm)", "paper est")]
     rows = []
     for c in t2["circles"]:
@@ -165,7 +68,7 @@ def table2_markdown(t2: dict) -> str:
             cells += [f"{c['reference_mm'][k]:.2f}", _pm(c["estimate_mm"][k], c["u_mm"][k]), c["paper_estimate_mm"][k]]
         rows.append(cells)
     d = t2["deviation"]
-    cells = ["Average deviations mean|ref − est|", ""]
+    cells = ["Average deviations mean|ref − est| (± RMS of the circles' u_c)", ""]
     for k in range(3):
         cells += ["", _pm(d["mean_abs_mm"][k], d["u_rms_mm"][k]), d["paper_mm"][k]]
     rows.append(cells)
@@ -176,119 +79,59 @@ def table2_markdown(t2: dict) -> str:
     return markdown_table(hdr, rows)
 
 
+def table2_uncertainty_markdown(t2: dict) -> str:
+    """Table II's standard uncertainties by component (mm)."""
+    hdr = ["Circle"] + [f"{COMPONENT_LABELS[n]} {a}" for a in AXES for n in COMPONENTS]
+    rows = [[f"{c['circle']} (hole {tuple(c['hole'])})"] + [x for k in range(3) for x in _component_cells(c["u_components_mm"], k)]
+            for c in t2["circles"]]
+    d = t2["deviation"]
+    rows.append(["RMS over the circles (the deviations' u)"]
+                + [x for k in range(3) for x in _component_cells(d["u_rms_components_mm"], k)])
+    rows.append(["Mean signed error"] + [x for k in range(3) for x in _component_cells(d["u_mean_signed_components_mm"], k)])
+    return markdown_table(hdr, rows)
+
+
 def _table1_csv(t1: dict):
-    hdr = ["row", "hole", "alpha_deg", "u_alpha_deg", "beta_deg", "u_beta_deg", "gamma_deg", "u_gamma_deg",
-           "paper_alpha_deg", "paper_beta_deg", "paper_gamma_deg"]
+    hdr = ["row", "hole"]
+    for a in ANGLES:
+        hdr += [f"{a}_deg"] + [f"{COMPONENT_LABELS[n]}_{a}_deg" for n in COMPONENTS] + [f"paper_{a}_deg"]
 
     def line(name, hole, est, u, paper):
         out = [name, hole]
         for k in range(3):
-            out += [float(est[k]), None if u is None else float(u[k])]
-        return out + (list(paper) if paper else [None] * 3)
+            out += [float(est[k])] + ([None] * 4 if u is None else [float(u[n][k]) for n in COMPONENTS])
+            out += [None if paper is None else paper[k]]
+        return out
 
     rc = t1["reference_calibration"]
-    rows = [line("reference_calibration", "", rc["estimate_deg"], rc["u_deg"], rc["paper_deg"]),
+    rows = [line("reference_calibration", "", rc["estimate_deg"], rc["u_components_deg"], rc["paper_deg"]),
             line("reference_truth", "", t1["reference_truth_deg"], None, None)]
-    rows += [line(c["row"], f"{c['hole'][0]};{c['hole'][1]}", c["estimate_deg"], c["u_deg"], c["paper_deg"])
+    rows += [line(c["row"], f"{c['hole'][0]};{c['hole'][1]}", c["estimate_deg"], c["u_components_deg"], c["paper_deg"])
              for c in t1["circles"]]
-    rows.append(line("average", "", t1["average"]["estimate_deg"], t1["average"]["u_deg"], t1["average"]["paper_deg"]))
-    rows.append(line("average_deviation", "", t1["deviation"]["abs_deg"], t1["deviation"]["u_deg"], t1["deviation"]["paper_deg"]))
+    a, d = t1["average"], t1["deviation"]
+    rows.append(line("average", "", a["estimate_deg"], a["u_components_deg"], a["paper_deg"]))
+    rows.append(line("average_deviation", "", d["abs_deg"], d["u_components_deg"], d["paper_deg"]))
     return hdr, rows
 
 
 def _table2_csv(t2: dict):
-    hdr = ["circle", "hole"] + [f"{a}_{k}" for a in AXES for k in ("ref_mm", "est_mm", "u_mm", "paper_est_mm")]
+    hdr = ["circle", "hole"]
+    for a in AXES:
+        hdr += [f"{a}_ref_mm", f"{a}_est_mm"] + [f"{COMPONENT_LABELS[n]}_{a}_mm" for n in COMPONENTS] + [f"{a}_paper_est_mm"]
     rows = []
     for c in t2["circles"]:
         row = [c["circle"], f"{c['hole'][0]};{c['hole'][1]}"]
         for k in range(3):
-            row += [float(c["reference_mm"][k]), float(c["estimate_mm"][k]), float(c["u_mm"][k]), c["paper_estimate_mm"][k]]
+            row += [float(c["reference_mm"][k]), float(c["estimate_mm"][k])]
+            row += [float(c["u_components_mm"][n][k]) for n in COMPONENTS] + [c["paper_estimate_mm"][k]]
         rows.append(row)
     d = t2["deviation"]
     row = ["average_deviation", ""]
     for k in range(3):
-        row += [None, float(d["mean_abs_mm"][k]), float(d["u_rms_mm"][k]), d["paper_mm"][k]]
+        row += [None, float(d["mean_abs_mm"][k])] + [float(d["u_rms_components_mm"][n][k]) for n in COMPONENTS]
+        row += [d["paper_mm"][k]]
     rows.append(row)
     return hdr, rows
-
-
-# --------------------------------------------------------------------------- figures
-def _rim_pixels(circle, K, dist, n: int = 240) -> np.ndarray:
-    from estimate.distortion import distort_pixels
-    from estimate.projection import project_points
-
-    nrm = circle.normal
-    helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(helper, nrm)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(nrm, e1)
-    t = np.linspace(0.0, 2 * np.pi, n)
-    pts = circle.center + circle.radius * (np.cos(t)[:, None] * e1 + np.sin(t)[:, None] * e2)
-    return distort_pixels(project_points(pts, K), K, dist)
-
-
-def figure_image(r: SectionVBResult, path: Path) -> Path:
-    """The stage-0 render with each Table II circle's fitted front rim (solid)
-    and back rim (dashed), through the calibrated lens, and its label."""
-    img = np.asarray(r.frame.image, float)
-    h, w = img.shape
-    fig, ax = new_figure(figsize=(8, 8 * h / w))
-    ax.imshow(img, cmap="gray", interpolation="nearest", extent=(-0.5, w - 0.5, h - 0.5, -0.5))
-    K, dist = np.asarray(r.calibration.K), np.asarray(r.calibration.dist_coeffs)
-    for i, (hole, fit) in enumerate(zip(r.circles.holes, r.circles.fits)):
-        f = _rim_pixels(fit.front, K, dist)
-        b = _rim_pixels(fit.back, K, dist)
-        ax.plot(f[:, 0], f[:, 1], "-", color="tab:red", lw=0.8)
-        ax.plot(b[:, 0], b[:, 1], "--", color="tab:cyan", lw=0.8)
-        u, v = f[:, 0].mean(), f[:, 1].min()
-        ax.text(u, v - 3, f"{i + 1} {hole}", color="yellow", ha="center", va="bottom", fontsize=8)
-    ax.set_xlim(-0.5, w - 0.5)
-    ax.set_ylim(h - 0.5, -0.5)
-    ax.set_title("Section V-B render: Table II circles, fitted front rim (red) and back rim (cyan, dashed)", fontsize=9)
-    ax.set_xlabel("u (px)")
-    ax.set_ylabel("v (px)")
-    return save_figure(fig, path)
-
-
-def tilt_rows(r: SectionVBResult) -> list[dict]:
-    out = []
-    for p in r.tilts:
-        ne, de = np.asarray(p.normal_error_deg), np.asarray(p.depth_error_mm)
-        out.append({"tilt_deg": p.tilt_deg, "n_holes": len(ne), "n_failed": p.n_failed,
-                    "normal_error_mean_deg": float(ne.mean()), "normal_error_median_deg": float(np.median(ne)),
-                    "n_gross": int(np.sum(ne > GROSS_DEG)), "normal_error_rms_deg": float(np.sqrt(np.mean(ne**2))),
-                    "u_normal_mean_deg": float(np.mean(p.u_normal_deg)),
-                    "depth_error_mean_mm": float(de.mean()), "depth_error_sd_mm": float(de.std(ddof=1)) if len(de) > 1 else 0.0,
-                    "u_depth_mean_mm": float(np.mean(p.u_depth_mm))})
-    return out
-
-
-def figure_tilt(r: SectionVBResult, path: Path) -> Path:
-    """Normal and depth error against tilt: each hole (dots), the mean over holes
-    with the mean reported standard uncertainty as the bar."""
-    rows = tilt_rows(r)
-    fig, (a1, a2) = new_figure(1, 2, figsize=(11, 4.2))
-    for i, p in enumerate(r.tilts):
-        lab = "each hole" if i == 0 else None
-        a1.plot(np.full(len(p.normal_error_deg), p.tilt_deg), np.maximum(p.normal_error_deg, 1e-4), ".",
-                color="0.6", ms=3, label=lab)
-        a2.plot(np.full(len(p.depth_error_mm), p.tilt_deg), p.depth_error_mm, ".", color="0.6", ms=3, label=lab)
-    t = [x["tilt_deg"] for x in rows]
-    a1.errorbar(t, [x["normal_error_median_deg"] for x in rows], yerr=[x["u_normal_mean_deg"] for x in rows],
-                fmt="o-", capsize=3, label="median over holes ± mean u (edge noise)")
-    a1.axhline(GROSS_DEG, color="tab:red", lw=0.6, ls=":", label=f"gross (> {GROSS_DEG:g} deg: wrong branch)")
-    a1.set_yscale("log")
-    a2.errorbar(t, [x["depth_error_mean_mm"] for x in rows], yerr=[x["u_depth_mean_mm"] for x in rows], fmt="o-",
-                capsize=3, label="mean over holes ± mean u (edge noise)")
-    a2.axhline(0.0, color="k", lw=0.5)
-    a1.set_xlabel("tilt of the plate normal from the optical axis (deg)")
-    a2.set_xlabel("tilt of the plate normal from the optical axis (deg)")
-    a1.set_ylabel("normal error (deg, log scale)")
-    a2.set_ylabel("depth error z_est − z_true (mm, camera frame)")
-    a1.legend(fontsize=7, loc="upper left")
-    a2.legend(fontsize=7, loc="upper left")
-    fig.suptitle("Error against tilt (calibrated camera; the paper's small-angle discussion, Section V-C)", fontsize=9)
-    return save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- the job's files
@@ -316,9 +159,12 @@ def write_section_vb(r: SectionVBResult, out: Path) -> tuple[list[tuple[str, str
         "truth": {"fx": truth_cam.fx, "fy": truth_cam.fy, "cx": truth_cam.cx, "cy": truth_cam.cy,
                   "k1": truth_cam.distortion[0], "k2": truth_cam.distortion[1]},
         "cache": r.calib_info,
+        "u_with_offset": _calib_u_with_offset(r),
     }
-    write_markdown(d / "table1.md", "# Table I: orientation angles of the circles' normals\n\n" + table1_markdown(t1))
-    write_markdown(d / "table2.md", "# Table II: circle centres in the world frame\n\n" + table2_markdown(t2))
+    write_markdown(d / "table1.md", "# Table I: orientation angles of the circles' normals\n\n" + table1_markdown(t1)
+                   + "\n## Standard uncertainties by component (deg)\n\n" + table1_uncertainty_markdown(t1))
+    write_markdown(d / "table2.md", "# Table II: circle centres in the world frame\n\n" + table2_markdown(t2)
+                   + "\n## Standard uncertainties by component (mm)\n\n" + table2_uncertainty_markdown(t2))
     write_json(d / "table1.json", t1)
     write_json(d / "table2.json", t2)
     write_csv(d / "table1.csv", *_table1_csv(t1))
@@ -330,6 +176,8 @@ def write_section_vb(r: SectionVBResult, out: Path) -> tuple[list[tuple[str, str
     write_json(d / "timings.json", r.timings_s)
     if r.edge_offset is not None:
         write_json(d / "edge_offset.json", r.edge_offset.to_dict())
+    if r.chain_bias is not None:
+        write_json(d / "chain_bias.json", r.chain_bias.to_dict())
     figure_image(r, d / "image_fits.png")
     figure_tilt(r, d / "error_vs_tilt.png")
     files = [("section_vb/table1.md", "Table I (Markdown); also [JSON](section_vb/table1.json), [CSV](section_vb/table1.csv)"),
@@ -338,9 +186,37 @@ def write_section_vb(r: SectionVBResult, out: Path) -> tuple[list[tuple[str, str
              ("section_vb/error_vs_tilt.png", "normal and depth error against tilt"),
              ("section_vb/tilt_sweep.csv", "the tilt sweep's numbers; also [JSON](section_vb/tilt_sweep.json)"),
              ("section_vb/calibration.json", "the calibration: estimate, standard deviations, truth"),
+             ("section_vb/edge_offset.json", "the edge detector's offset per arc on independent renders (Type B)"),
+             ("section_vb/chain_bias.json", "the measuring chain's bias on independent renders (Type B)"),
              ("section_vb/claims.json", "the two claims, computed"),
              ("section_vb/timings.json", "wall-clock time of each step (s)")]
     return files, {"table1": t1, "table2": t2, "claims": cl, "tilt": tr, "calibration": calib_summary}
+
+
+def _calib_u_with_offset(r) -> dict[str, float]:
+    """Each calibrated parameter's standard uncertainty with the edge offset's
+    Type B part added: ``Sigma_fit + J diag(u_B^2) J^T``, ``J`` the re-calibrations'
+    central differences in each arc's offset (``calib_info["offset_shifts"]``)."""
+    sh = (r.calib_info or {}).get("offset_shifts")
+    if not sh or r.edge_offset is None:
+        return {}
+    J = np.column_stack([(np.asarray(sh[a + "+"], float) - np.asarray(sh[a + "-"], float)) / (2 * sh["h_px"])
+                         for a in ("front", "back")])
+    S = np.asarray(r.calibration.covariance, float) + J @ np.diag(np.square(r.edge_offset.u_type_b_px)) @ J.T
+    return {n: float(np.sqrt(max(S[i, i], 0.0))) for i, n in enumerate(sh["names"])}
+
+
+def _chain_text(cb) -> str:
+    if cb is None:
+        return "not measured"
+    a, ua, c, uc = cb.angle_error_deg, cb.u_angle_error_deg, cb.center_error_mm, cb.u_center_error_mm
+    return (f"{cb.n_holes} holes, {cb.n_gross} gross left out: b(α, β, γ) = "
+            + ", ".join(f"{x:+.3f} ± {u:.3f}" for x, u in zip(a, ua)) + " deg, b(x, y, z camera) = "
+            + ", ".join(f"{x:+.3f} ± {u:.3f}" for x, u in zip(c, uc)) + " mm")
+
+
+def _three(values) -> str:
+    return " / ".join(f"{v:.3f}" for v in values)
 
 
 def _yes(flags) -> str:
@@ -360,7 +236,9 @@ def summary_markdown(r: SectionVBResult, data: dict) -> tuple[str, bool]:
     ok = True
     eo = r.edge_offset
     est, std, tru = cal["estimate"], cal["std"], cal["truth"]
-    cal_rows = [[k, f"{est[k]:.5g}", f"{std.get(k, float('nan')):.2g}", f"{tru[k]:.5g}"] for k in tru]
+    u_off = cal.get("u_with_offset") or {}
+    cal_rows = [[k, f"{est[k]:.5g}", f"{std.get(k, float('nan')):.2g}", f"{u_off.get(k, float('nan')):.2g}",
+                 f"{tru[k]:.5g}", f"{(est[k] - tru[k]) / u_off[k]:+.1f}" if u_off.get(k) else ""] for k in tru]
     tm = r.timings_s
     lines = [
         f"Orientation deviations |reference − average| = {d1[0]:.3f} / {d1[1]:.3f} / {d1[2]:.3f} deg "
@@ -371,29 +249,42 @@ def summary_markdown(r: SectionVBResult, data: dict) -> tuple[str, bool]:
         f"position {_yes(cl['position_smaller_than_paper'])}.",
         f"- Within 3 reported standard uncertainties of zero: orientation {_yes(cl['orientation_within_3u'])} "
         f"(|d| / u = {', '.join(f'{z:.2f}' for z in cl['orientation_z'])}; u = "
-        f"{', '.join(f'{u:.3f}' for u in u1)} deg, the standard uncertainty of reference − average); "
+        f"{', '.join(f'{u:.3f}' for u in u1)} deg, the combined standard uncertainty of reference − average); "
         f"position {_yes(cl['position_within_3u'])} (D / u = {', '.join(f'{z:.2f}' for z in cl['position_z'])}; "
         f"u = {', '.join(f'{u:.3f}' for u in u2)} mm, the RMS of the six circles' standard uncertainties).",
         f"- Claim 1 (smaller than the paper's): {'met' if all(smaller) else 'NOT met'}. "
         f"Claim 2 (within 3 u of zero): {'met' if all(within) else 'NOT met'}. "
         f"Both claims hold: {'yes' if all(smaller) and all(within) else 'NO'}.",
         "" if eo is None else
-        f"- The reported u include, as a Type B component, the edge detector's systematic offset left "
-        f"uncorrected: mean signed offset of the edge points from the exact rim images (> 0 outward), measured on "
-        f"{eo.n_holes} holes of independent renders (tilts {', '.join(f'{t:g}' for t in eo.tilts_deg)} deg, other "
-        f"seeds; never the measured frame): front arc {eo.offset_px[0]:+.4f} ± {eo.u_offset_px[0]:.4f} px, back arc "
-        f"{eo.offset_px[1]:+.4f} ± {eo.u_offset_px[1]:.4f} px; u_B = sqrt(b² + u(b)²) = "
-        f"{eo.u_type_b_px[0]:.4f} / {eo.u_type_b_px[1]:.4f} px per arc, propagated by central differences "
-        f"(a common outward shift of each arc's points) and fully correlated across the circles. Its share of u: "
-        f"orientation {', '.join(f'{x:.3f}' for x in t1['deviation']['u_edge_offset_deg'])} deg, position mean "
-        f"{', '.join(f'{x:.3f}' for x in t2['deviation']['u_edge_offset_mm'])} mm. Not propagated: the same "
-        f"offset's effect through the calibration (whose edge points it also moves).",
+        f"- Components of u (module `experiments.section_vb_tables`): u_edge, each measured hole's random error (its "
+        f"edge noise, floored by the chain's hole-to-hole scatter on the independent frames below); u_calib, "
+        f"the calibration's covariance; u_offset (Type B), the edge detector's systematic offset left uncorrected, "
+        f"measured on {eo.n_holes} holes of independent renders (tilts {', '.join(f'{t:g}' for t in eo.tilts_deg)} "
+        f"deg, other seeds; never the measured frame) as the mean signed distance of the edge points from the exact "
+        f"rim images (> 0 outward): front arc {eo.offset_px[0]:+.4f} ± {eo.u_offset_px[0]:.4f} px, back arc "
+        f"{eo.offset_px[1]:+.4f} ± {eo.u_offset_px[1]:.4f} px, u_B = sqrt(b² + u(b)²) = {eo.u_type_b_px[0]:.4f} / "
+        f"{eo.u_type_b_px[1]:.4f} px per arc (GUM F.2.4.5), carried through the calibration (re-calibrated "
+        f"with each arc's points shifted; its effect on the measurement is in u_method), fully correlated across "
+        f"the circles and the reference; u_method (Type B), the measuring chain's own mean error on the same independent frames "
+        f"(true camera; {_chain_text(r.chain_bias)}), u_B = sqrt(mean over the tilts of b_t² + u(b)²), common to the "
+        f"six circles, not applied "
+        f"to the reference (module `experiments.section_vb_bias`). For |ref − avg|: u_edge = {_three(t1['deviation']['u_components_deg']['edge'])}, u_calib = "
+        f"{_three(t1['deviation']['u_components_deg']['calib'])}, u_offset = "
+        f"{_three(t1['deviation']['u_components_deg']['offset'])}, u_method = "
+        f"{_three(t1['deviation']['u_components_deg']['method'])} deg; for the positions (RMS over the circles): "
+        f"u_edge = {_three(t2['deviation']['u_rms_components_mm']['edge'])}, u_calib = "
+        f"{_three(t2['deviation']['u_rms_components_mm']['calib'])}, u_offset = "
+        f"{_three(t2['deviation']['u_rms_components_mm']['offset'])}, u_method = "
+        f"{_three(t2['deviation']['u_rms_components_mm']['method'])} mm.",
         "",
         "### Table I", "", table1_markdown(t1),
+        "Standard uncertainties by component (deg):", "", table1_uncertainty_markdown(t1),
         "### Table II", "", table2_markdown(t2),
+        "Standard uncertainties by component (mm):", "", table2_uncertainty_markdown(t2),
         "### Calibration", "",
         f"{cal['method']}; RMS residual {cal['rms_px']:.4f} px.", "",
-        markdown_table(["parameter", "estimate", "standard deviation", "truth"], cal_rows),
+        markdown_table(["parameter", "estimate", "standard deviation (fit)", "u with the edge offset (Type B)", "truth",
+                        "(estimate − truth) / u"], cal_rows),
         "### Error against tilt", "",
         markdown_table(["tilt (deg)", "holes", f"gross (> {GROSS_DEG:g} deg)", "normal error median (deg)",
                         "normal error mean (deg)", "u normal (deg)", "depth error mean (mm)",
@@ -403,12 +294,17 @@ def summary_markdown(r: SectionVBResult, data: dict) -> tuple[str, bool]:
                          f"{x['depth_error_mean_mm']:.3f}", f"{x['depth_error_sd_mm']:.3f}", f"{x['u_depth_mean_mm']:.3f}"]
                         for x in data["tilt"]]),
         "### How the numbers are made", "",
-        "- Uncertainties: the edge detector's systematic offset (Type B, above); edge noise through each hole's two-rim thick-plate fit (first order, its own "
-        "covariance s²(JᵀJ)⁻¹) and the calibration's full covariance propagated by central differences through "
-        "undistortion, fit and world mapping. `uncertainty.linear` / `uncertainty.posterior` model one elliptic rim; "
-        "the 6 mm plate's aperture is bounded by two rims, so their model does not hold here and the two-rim "
-        "fit's GUM first-order covariance is used instead. For averages the random part is the larger of the "
-        "propagated value and the Type A scatter of the six circles (s/√6); the calibration part is common and added in quadrature.",
+        "- Uncertainties: u_c = sqrt(u_edge² + u_calib² + u_offset² + u_method²). Edge noise through each hole's two-rim "
+        "thick-plate fit (first order, its own covariance s²(JᵀJ)⁻¹), each variance floored by the chain's "
+        "hole-to-hole scatter on the independent frames (correlations kept); the calibration's covariance (with each "
+        "hole's points_per_independent, so neighbouring subpixel points are not counted as independent) and the "
+        "edge offset's path through the calibration both propagated by central differences through undistortion, "
+        "fit and world mapping, jointly "
+        "for every circle and the reference, so the correlations they induce are kept: an average over the six "
+        "circles does not divide their parts by √6, and in ref − avg they partly cancel. For averages the edge part "
+        "is the larger of the propagated value and the Type A scatter of the six circles (s/√6). "
+        "`uncertainty.linear` / `uncertainty.posterior` model one elliptic rim; the 6 mm plate's aperture is bounded "
+        "by two rims, so the two-rim fit's GUM first-order covariance is used instead.",
         "- Tilt sweep: bars are the edge-noise standard uncertainties only (the calibration is common to every tilt).",
         f"- Grid ids mirrored by `estimate.identify_grid` and renumbered here: {r.grid_ids_mirrored}.",
         f"- Wall-clock: render {tm.get('render_s', 0):.1f} s, calibrate {tm.get('calibrate_s', 0):.1f} s, "

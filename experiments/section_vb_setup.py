@@ -56,8 +56,10 @@ class SectionVBConfig:
     detector: str = "gradient"
     tilts_deg: tuple[float, ...] = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)
     tilt_spp: int = 16
-    #: Tilts (deg) of the independent frames that estimate the edge detector's offset (Type B).
-    bias_tilts_deg: tuple[float, ...] = (8.0, 22.0)
+    #: Tilts (deg) of the independent frames that estimate the edge detector's offset and the
+    #: chain's bias (Type B): the operating point's 13.3 deg bracketed by about +-3 deg, since
+    #: the bias changes with the tilt (the back-rim arc is ~2 px wide at 8 deg, ~5 px at 22 deg).
+    bias_tilts_deg: tuple[float, ...] = (10.0, 16.5)
     progress: bool = True
 
     @classmethod
@@ -174,6 +176,21 @@ def measure_frame(image, K, dist, scene, detector: str):
 
 
 # --------------------------------------------------------------------------- caching
+def code_version() -> str:
+    """A hash of the measuring and calibrating code (the ``estimate`` and ``calib``
+    packages' sources): part of every cache key whose content they compute, so a
+    changed detector or solver never reads a stale calibration or bias."""
+    import calib
+    import estimate
+
+    h = hashlib.sha256()
+    for pkg in (estimate, calib):
+        for f in sorted(Path(pkg.__file__).parent.glob("*.py")):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _hash(obj) -> str:
     from .store import canonical_json
 
@@ -190,35 +207,82 @@ def frames_for(scenes, spp: int, seed: int, root: Path, progress: bool, desc: st
             for i, s in enumerate(tqdm(scenes, desc=desc, disable=not progress, leave=False))]
 
 
+def _stage_views(holes_per_view, measured, offsets, scene) -> list:
+    """:class:`calib.View` per stage position: the edge points ``holes_per_view``
+    (hole -> (N, 2) distorted px), each hole's per-point sigmas and its
+    ``points_per_independent`` from the measurement (neighbouring subpixel
+    points share pixels: without it the calibration's covariance counts each
+    point as independent and is about sqrt(2.2) too small for the gradient detector)."""
+    import calib
+
+    views = []
+    for holes, by_hole, off in zip(holes_per_view, measured, offsets):
+        views.append(calib.View(holes, (scene.camera.width, scene.camera.height),
+                                sigmas={k: np.maximum(m.edges.sigma_px, 1e-3) for k, m in by_hole.items()
+                                        if np.all(np.isfinite(m.edges.sigma_px))},
+                                pose_group="stage", stage_offset_mm=(0.0, 0.0, float(off)), name=f"stage{off:+g}mm",
+                                points_per_independent={k: float(max(m.edges.points_per_independent, 1.0))
+                                                        for k, m in by_hole.items()}))
+    return views
+
+
+def _theta(cal) -> list[float]:
+    from .section_vb_circles import _calib_parts
+
+    return [float(x) for x in _calib_parts(cal)[1]]
+
+
 def calibrate_stage_views(frames, offsets, cfg: SectionVBConfig, cache: Path):
     """Tsai's mono-view non-coplanar calibration: the plate at ``offsets`` (mm,
     along its normal) seen from one camera pose, one pose group with known
-    stage offsets in :func:`calib.calibrate`; cached in ``cache`` by a hash of
-    the frames' settings. Nominal camera for the first measurement: the
-    design values (fx = fy = 1900 px scaled, centred principal point, k1 = -0.15)."""
+    stage offsets in :func:`calib.calibrate`. Nominal camera for the first
+    measurement: the design values (fx = fy = 1900 px scaled, centred
+    principal point, k1 = -0.15).
+
+    Also re-calibrates with each aperture arc's edge points moved
+    ``+-OFFSET_STEP_PX`` outward (:mod:`experiments.section_vb_offset`: the
+    edge detector's offset through the calibration); their parameters are
+    ``info["offset_shifts"]``. Both are cached in ``cache`` by a hash of the
+    frames' settings."""
     import calib
     from .frame_cache import frame_key
+    from .section_vb_offset import ARCS, OFFSET_STEP_PX, calibration_view_labels, shifted_views
 
     scene = frames[0].scene
     key = _hash({"frames": [frame_key(f.scene, f.spp, f.seed, f.variant) for f in frames],
-                 "offsets": list(offsets), "model": cfg.calib_model, "detector": cfg.detector})
+                 "offsets": list(offsets), "model": cfg.calib_model, "detector": cfg.detector, "v": 2,
+                 "code": code_version()})
     path = cache / f"calibration_{key}.json"
-    if path.is_file():
-        return calib.Calibration.load(path), {"cached": True, "path": path.name}
-    views, flipped = [], []
-    for i, (fr, off) in enumerate(zip(frames, offsets)):
+    shifts_path = cache / f"calibration_{key}_offset_shifts.json"
+    if path.is_file() and shifts_path.is_file():
+        import json
+
+        return calib.Calibration.load(path), {"cached": True, "path": path.name,
+                                              "offset_shifts": json.loads(shifts_path.read_text())}
+    measured, flipped = [], []
+    for fr in frames:
         by_hole, _, fl = measure_frame(fr.image, scene.camera.K, scene.camera.distortion, scene, cfg.detector)
+        measured.append(by_hole)
         flipped.append(fl)
-        views.append(calib.View({k: m.edges.xy for k, m in by_hole.items()}, (scene.camera.width, scene.camera.height),
-                                sigmas={k: np.maximum(m.edges.sigma_px, 1e-3) for k, m in by_hole.items()
-                                        if np.all(np.isfinite(m.edges.sigma_px))},
-                                pose_group="stage", stage_offset_mm=(0.0, 0.0, float(off)), name=f"stage{off:+g}mm"))
+    holes = [{k: m.edges.xy for k, m in by_hole.items()} for by_hole in measured]
     try:
-        cal = calib.calibrate(views, calib_plate(scene), model=cfg.calib_model)
+        cal = calib.calibrate(_stage_views(holes, measured, offsets, scene), calib_plate(scene), model=cfg.calib_model)
+        labels = calibration_view_labels(cal, scene.plate, holes)
+        shifts = {"h_px": OFFSET_STEP_PX, "names": list(cal.parameter_names)}
+        for arc, name in enumerate(ARCS):
+            for sgn, tag in ((1.0, "+"), (-1.0, "-")):
+                delta = [0.0, 0.0]
+                delta[arc] = sgn * OFFSET_STEP_PX
+                moved = shifted_views(holes, labels, tuple(delta))
+                shifts[name + tag] = _theta(calib.calibrate(_stage_views(moved, measured, offsets, scene),
+                                                            calib_plate(scene), model=cfg.calib_model))
     except calib.CalibError as exc:
         raise ExperimentError(f"calibration failed: {type(exc).__name__}: {exc}") from exc
+    from .report import write_json
+
     cache.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.json")
     cal.save(tmp)
     tmp.replace(path)
-    return cal, {"cached": False, "path": path.name, "grid_ids_mirrored": flipped}
+    write_json(shifts_path, shifts)
+    return cal, {"cached": False, "path": path.name, "grid_ids_mirrored": flipped, "offset_shifts": shifts}

@@ -1,6 +1,8 @@
-"""A tiny exact rasteriser of back-lit thin-plate holes (for the image-path test):
+"""A tiny exact rasteriser of back-lit plate holes (for the image-path tests):
 each pixel's value is the fraction of its 6 x 6 sub-samples whose undistorted
-position falls inside a hole's front-rim ellipse (box-filtered, noise-free)."""
+position falls inside a hole's front-rim ellipse and, on a thick plate, its
+back-rim ellipse too (the visible aperture; an unlit wall; box-filtered,
+noise-free)."""
 
 from __future__ import annotations
 
@@ -18,8 +20,10 @@ def raster_plate(plate, cam, rvec, tvec, sub: int = 6, dark: float = 0.05, brigh
     C = plate.hole_centers(plate.labels) @ R.T + tvec
     N = np.tile(R[:, 2], (len(C), 1))
     Q = estimate.project_circles(C, N, plate.hole_radius_mm, cam.K)
+    T = float(plate.thickness_mm)
+    Qb = estimate.project_circles(C - T * N, N, plate.hole_radius_mm, cam.K) if T > 0 else Q
     off = (np.arange(sub) + 0.5) / sub - 0.5
-    for q, c in zip(Q, C):
+    for q, qb, c in zip(Q, Qb, C):
         e = estimate.Conic(q).to_ellipse()
         r = e.a * 1.15 + 3
         # the hole's bbox in the distorted image: distort the undistorted centre's neighbourhood
@@ -31,7 +35,7 @@ def raster_plate(plate, cam, rvec, tvec, sub: int = 6, dark: float = 0.05, brigh
         sv = (vv[..., None, None] + 0 * off[None, None, :, None] + off[None, None, None, :]).ravel()
         p = undistort_pixels(np.column_stack([su, sv]), cam.K, cam.dist)
         hval = np.column_stack([p, np.ones(len(p))])
-        inside = np.einsum("ni,ij,nj->n", hval, q, hval) <= 0
+        inside = (np.einsum("ni,ij,nj->n", hval, q, hval) <= 0) & (np.einsum("ni,ij,nj->n", hval, qb, hval) <= 0)
         frac = inside.reshape(uu.shape + (sub * sub,)).mean(axis=-1)
         img[v0 : v1 + 1, u0 : u1 + 1] = np.maximum(img[v0 : v1 + 1, u0 : u1 + 1], dark + (bright - dark) * frac)
     return img

@@ -14,7 +14,7 @@ import calib
 from calib._rotation import rodrigues
 from calib.bundle import STATIONARY_RTOL, BundleProblem, gauss_newton_promise, refine
 from calib.initial import initial_calibration
-from calib.model import CameraModel
+from calib.model import DistortionModel
 from calib.synthetic import default_camera, synthetic_views
 from calib.views import flatten_views
 
@@ -36,7 +36,7 @@ def _stage_views(thickness_mm: float = 6.0):
 def _problem_at_start(model: str = "k1k2"):
     _, plate, views = _stage_views()
     data = flatten_views(views, plate)
-    cm = CameraModel.parse(model)
+    cm = DistortionModel.parse(model)
     init = initial_calibration(data, cm)
     problem = BundleProblem(data, cm, plate.thickness_mm)
     return problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs)

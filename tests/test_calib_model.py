@@ -10,7 +10,7 @@ import calib
 from estimate.distortion import distort_normalized, distort_pixels, distortion_jacobian, undistort_pixels
 from calib._rotation import rodrigues
 from calib.bundle import BundleProblem
-from calib.model import CameraModel
+from calib.model import DistortionModel
 from calib.synthetic import default_camera, synthetic_views
 from calib.views import flatten_views
 
@@ -58,11 +58,11 @@ def test_residuals_vanish_at_the_truth_on_noise_free_edges(thickness):
     s = small_set(thickness)
     plate = s.plate
     views = synthetic_views(np.random.default_rng(1), plate, s.camera, s.rvecs, s.tvecs, sigma_px=0.0, points_per_rim=90)
-    p = BundleProblem(flatten_views(views, plate), CameraModel.parse("full"), thickness)
+    p = BundleProblem(flatten_views(views, plate), DistortionModel.parse("full"), thickness)
     x = p.pack(s.camera.K, s.camera.dist, s.rvecs, s.tvecs)
     assert np.max(np.abs(p.signed_distances_px(x))) < 1e-6
     if thickness > 0:  # and ignoring the thickness misfits by far more than the noise
-        thin = BundleProblem(flatten_views(views, plate), CameraModel.parse("full"), 0.0)
+        thin = BundleProblem(flatten_views(views, plate), DistortionModel.parse("full"), 0.0)
         assert np.sqrt(np.mean(thin.signed_distances_px(x) ** 2)) > 0.3
 
 
@@ -78,7 +78,7 @@ def test_residual_is_the_distance_in_the_distorted_image():
     normal *= np.sign(np.sum(normal * (pts - centre), axis=1))[:, None]  # outwards
     delta = 0.2
     moved = calib.View({(0, 0): pts + delta * normal, (0, 1): pts, (1, 0): pts, (1, 1): pts}, s.camera.image_size)
-    p = BundleProblem(flatten_views([moved], s.plate), CameraModel.parse("k1k2"), 0.0)
+    p = BundleProblem(flatten_views([moved], s.plate), DistortionModel.parse("k1k2"), 0.0)
     x = p.pack(s.camera.K, s.camera.dist, s.rvecs[:1], s.tvecs[:1])
     d = p.signed_distances_px(x)[: len(pts)]
     assert np.allclose(d, delta, rtol=0.01)

@@ -84,3 +84,75 @@ def test_rims_must_be_a_rim_pair(image):
         subpixel_edges(image, RIMS.front, method="moment", rims=(RIMS.front, RIMS.back, 1))
     with pytest.raises(InvalidInputError):
         subpixel_edges(image, RIMS.front, method="gradient", rims="front")
+
+
+# A lit wall: the crescent between the back-rim arc and the front rim at a
+# level of its own that grows towards the back rim (by 15 % across it, as
+# rendered: the wall there sees more of the back light) and along v (by
+# ~30 % across the hole), on a face that is not black. Levels in units of
+# the light through the hole.
+FACE, WALL, WALL_SLOPE_V = 0.03, 0.08, 0.0005
+
+
+def _rims_at(tilt_deg):
+    tilt = np.deg2rad(tilt_deg)
+    front = Circle(np.array([0.0, 0.0, 864.0]), np.array([0.0, np.sin(tilt), -np.cos(tilt)]), 12.5)
+    back = Circle(front.center - 6.0 * front.normal, front.normal, 12.5)
+    return front, RimPair(project_circle(front, K), project_circle(back, K))
+
+
+def _lit_wall_image(rims, n=120, sub=20):
+    """Supersampled over the front rim's bounding box (the face elsewhere)."""
+    e = rims.front.to_ellipse()
+    u0, u1 = int(e.cu - e.a - 2), int(e.cu + e.a + 3)
+    v0, v1 = int(e.cv - e.a - 2), int(e.cv + e.a + 3)
+    s = (np.arange(sub) + 0.5) / sub - 0.5
+    v, u = np.mgrid[v0:v1, u0:u1]
+    shape = v.shape + (sub, sub)
+    uu = np.broadcast_to(u[..., None, None] + s[None, None, None, :], shape).ravel()
+    vv = np.broadcast_to(v[..., None, None] + s[None, None, :, None], shape).ravel()
+    h = np.column_stack([uu, vv, np.ones_like(uu)])
+    f_front, f_back = (np.einsum("ij,jk,ik->i", h, c.matrix, h) for c in rims)
+    # Across the crescent: from the front rim (0) to the back rim (1), by the
+    # rims' normalised conic values (monotone across it).
+    across = -f_front / np.maximum(-f_front + f_back, 1e-300)
+    wall = WALL * (0.92 + 0.15 * across) + WALL_SLOPE_V * (vv - 60)
+    val = np.where((f_front <= 0) & (f_back <= 0), 1.0, np.where(f_front <= 0, wall, FACE))
+    img = np.full((n, n), FACE)
+    img[v0:v1, u0:u1] = val.reshape(v.shape + (sub * sub,)).mean(axis=2)
+    return img
+
+
+def _aperture_errors(xy, rims, corner_clearance_px):
+    sp = split_rims(xy, *rims, corner_margin_px=0.0)
+    far = np.min(np.linalg.norm(xy[:, None] - sp.corners[None], axis=2), axis=1) > corner_clearance_px
+    return np.max(sp.distances, axis=1)[far], sp.labels[far]
+
+
+@pytest.mark.parametrize("tilt_deg", [10.0, 30.0, 60.0])
+def test_moment_wall_model_leaves_no_back_rim_bias(tilt_deg):
+    # The wall model (estimate.edges_wall): face level from outside the front
+    # rim, each window's own wall level from its wall pixels weighted by
+    # their wall coverage, the window's area inside the front rim exact.
+    # Crescents (max width) of 1.7 px at 10 deg (too few wall pixels in a
+    # window: the level from a wider stretch of the crescent), 4.6 px at 30,
+    # 13 px at 60 (wider than the window, whose centre then lies inside the
+    # front rim's evolute: an osculating circle there moved the edge by
+    # 0.4 px). Measured back-rim mean (px): 0.0021 at 10 deg, 0.0027 at 30,
+    # 0.0027 at 60 (the wall is brighter next to the back rim than the wall
+    # pixels that estimate its level); RMS <= 0.0036. The tolerance is the
+    # depth floor's scale: 1 mm of depth is ~0.03 px of mean edge offset on
+    # these holes, 0.004 px is 0.13 mm against the floor's 0.3 mm.
+    front, rims = _rims_at(tilt_deg)
+    img = _lit_wall_image(rims)
+    coarse = project_circle(Circle(front.center - 3.0 * front.normal, front.normal, 12.0), K)
+    e = subpixel_edges(img, coarse, method="moment", rims=rims, local_outside=True)
+    err, lab = _aperture_errors(e.xy, rims, 6.5)
+    back = err[lab == 1]
+    assert len(back) > 20 and abs(back.mean()) < 0.004 and np.sqrt(np.mean(back**2)) < 0.006
+    assert np.sqrt(np.mean(err[lab == 0] ** 2)) < 0.006
+    # Without the wall model (one outside level for the whole boundary) the
+    # lit crescent moves the back-rim edge outwards (0.28 px at 30 deg).
+    plain = subpixel_edges(img, coarse, method="moment", rims=rims)
+    err_p, lab_p = _aperture_errors(plain.xy, rims, 6.5)
+    assert err_p[lab_p == 1].mean() > 0.03

@@ -164,3 +164,59 @@ def test_bad_arguments_raise_typed_errors():
         subpixel_edges(np.zeros((0, 0)), coarse(10))
     with pytest.raises(InvalidInputError):
         subpixel_edges(img, Ellipse(30, 30, 10, 10, 0), method="gradient", sigma_px=0.1)
+
+
+def test_window_ellipse_area_exact():
+    # A circle: the polygon-in-disc area equals the rectangle-in-disc one; an
+    # ellipse: against the integral of its exact chords over 20000 columns
+    # (midpoint rule; ~1e-5 px^2 where a vertical tangent makes a chord a sqrt).
+    from estimate.moment_area import window_ellipse_area
+
+    circle = Conic.from_ellipse(3.2, -1.1, 7.0, 7.0, 0.3)
+    cen = np.array([[0, 0], [5, 2], [10, -1], [-3, 4], [30, 30]])
+    u, v = cen[:, 0] - 3.2, cen[:, 1] + 1.1
+    ref = rect_disc_area(u - 4.5, u + 4.5, v - 4.5, v + 4.5, 7.0)
+    assert window_ellipse_area(circle, cen, 4) == pytest.approx(ref, abs=1e-9)
+    ell = Conic.from_ellipse(0.3, 0.2, 26.6, 12.7, 0.4)
+    Q = ell.matrix
+    for c in ([24, 10], [20, 14], [0, 13], [0, 0]):
+        x = c[0] - 4.5 + (np.arange(20000) + 0.5) / 20000 * 9
+        # [x y 1] Q [x y 1]^T = 0 as a quadratic in y: its roots bound the chord.
+        qa, qb, qc = Q[1, 1], 2 * (Q[0, 1] * x + Q[1, 2]), Q[0, 0] * x * x + 2 * Q[0, 2] * x + Q[2, 2]
+        disc = np.sqrt(np.maximum(qb * qb - 4 * qa * qc, 0))
+        lo, hi = np.sort([(-qb - disc) / (2 * qa), (-qb + disc) / (2 * qa)], axis=0)
+        chord = np.clip(np.minimum(hi, c[1] + 4.5) - np.maximum(lo, c[1] - 4.5), 0, None)
+        assert window_ellipse_area(ell, np.array([c]), 4)[0] == pytest.approx(chord.sum() * 9 / 20000, abs=1e-4)
+
+
+def _ellipse_image(shape, conic, lo=LO, hi=HI):
+    """Exact area coverage of each pixel by the ellipse (window half-width 0)."""
+    from estimate.moment_area import window_ellipse_area
+
+    v, u = np.mgrid[0 : shape[0], 0 : shape[1]]
+    cov = window_ellipse_area(conic, np.column_stack([u.ravel(), v.ravel()]), 0)
+    return lo + (hi - lo) * cov.reshape(shape)
+
+
+def test_moment_steep_ellipse_no_curvature_change_bias(monkeypatch):
+    # A 60 deg view of the paper's hole: a = 26.6, b = 12.7 px, radius of
+    # curvature 6 px at the ends of the major axis against a window
+    # half-diagonal of 6.4 px. The osculating circle alone is off there by
+    # ~0.03 px (the thin 60 deg plate's -0.7 mm of depth); with the ellipse's
+    # own window area (estimate.moment_area.shape_correction) the residual is
+    # the passes' convergence (measured max 0.002 px).
+    import estimate.edges_moment as em
+
+    conic = Conic.from_ellipse(CU + 4.2, CV + 0.3, 26.6, 12.7, 0.4)
+    img = _ellipse_image((90, 100), conic)
+    coarse_e = Ellipse(CU + 4.6, CV, 27.0, 12.4, 0.42)
+
+    def errors(e):
+        g = ellipse_local_geometry(conic, e.xy)
+        return np.sum((e.xy - g.foot) * g.normals, axis=1)
+
+    err = errors(subpixel_edges(img, coarse_e, method="moment"))
+    assert np.max(np.abs(err)) < 0.006 and abs(err.mean()) < 0.001
+    monkeypatch.setattr(em, "_shape_corrections", lambda *a: 0.0)
+    err_circle = errors(subpixel_edges(img, coarse_e, method="moment"))
+    assert np.max(np.abs(err_circle)) > 0.015

@@ -185,3 +185,32 @@ def test_thin_lens_blur_inverts_and_the_window_is_an_exact_crop():
     assert np.allclose(shift, np.round(shift), atol=1e-9)  # an integer shift: the window is a crop
     w, h = opt["window_px"]
     assert np.allclose(crop, [(w - 1) / 2, (h - 1) / 2], atol=0.5 + 1e-9)
+
+
+def test_combined_render_run_is_in_the_table_and_agrees_with_the_render_path(uninterrupted):
+    from experiments.budget import plan_budget
+    from experiments.budget_render import run_combined_render_trial, run_render_trial
+
+    rows = json.loads((uninterrupted / "budget.json").read_text())["rows"]
+    cfg = load_config(None, quick=True)
+    n = cfg["run"]["combined_render_trials"]
+    for out in ("normal_error_deg", "center_error_mm", "depth_error_mm"):
+        (row,) = [r for r in rows if r["output"] == out and r["input"].startswith("combined render run")]
+        assert f"{n} trials" in row["input"] and np.isfinite(row["u_i"]) and row["u_i"] > 0
+    plan = plan_budget(cfg)
+    assert len(plan.combined_render) == n and all(t.params["kind"] == "combined_render" for t in plan.combined_render)
+    # drawn inputs: every one of the budget's, the blur never negative
+    for t in plan.combined_render:
+        s = t.params["setup"]
+        assert s["defocus_px"] >= 0 and 0 <= s["wall_reflectance"] <= 1 and s["thickness_mm"] == 6.0
+        assert s["edge_noise_px"] == cfg["uncertainty"]["edge_noise_px"] and s["calib_fx_rel"] != 0
+    # with every drawn input at zero, the combined path is the render path's two-rim fit of the same frame
+    (value, (trial,)) = plan.sweeps["wall_reflectance"][2]
+    zero = dict(trial.params["setup"], thickness_error_mm=0.0, edge_noise_px=0.0)
+    base = run_render_trial(trial.params, trial.seed)
+    same = run_combined_render_trial(dict(trial.params, setup=zero), trial.seed)
+    for out in ("normal_error_deg", "center_error_mm", "depth_error_mm"):
+        assert same[out] == pytest.approx(base[out], abs=1e-4), out
+    # an fx 0.2 % too long scales the measured depth by about 0.2 % (the hole is 864 mm away)
+    longer = run_combined_render_trial(dict(trial.params, setup=dict(zero, calib_fx_rel=0.002)), trial.seed)
+    assert 0.6 * 0.002 * 864 < longer["depth_error_mm"] - base["depth_error_mm"] < 1.2 * 0.002 * 864

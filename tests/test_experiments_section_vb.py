@@ -122,8 +122,10 @@ def test_quick_job_calibration_and_tilt_sweep_against_truth(quick_run):
     # detector's edge offset at 14 px holes): 4 sigma keeps a margin and rejects the bug (k1 off by 10 sigma)
     for name in ("fx", "fy", "cx", "cy", "k1", "k2"):
         assert 0 < std[name] and abs(est[name] - tru[name]) < 4 * std[name], (name, est[name], tru[name], std[name])
-    # and the sigmas themselves are small: 0.2 % of f, 1 px of the principal point, 0.03 of k1
-    assert std["fx"] < 0.002 * tru["fx"] and std["cx"] < 1.0 and std["cy"] < 1.0 and std["k1"] < 0.03, std
+    # and the sigmas themselves are small: 0.3 % of f, 1.5 px of the principal point, 0.045 of k1 (the
+    # views carry each hole's points_per_independent, ~2.2 for the gradient detector, so the sigmas are
+    # ~sqrt(2.2) larger than when every subpixel point counted as independent: 0.2 %, 1 px, 0.03 then)
+    assert std["fx"] < 0.003 * tru["fx"] and std["cx"] < 1.5 and std["cy"] < 1.5 and std["k1"] < 0.045, std
     assert cal["rms_px"] < 0.2, cal["rms_px"]
     sweep = json.loads((d / "tilt_sweep.json").read_text())["summary"]
     assert [s["tilt_deg"] for s in sweep] == [25.0, 40.0]
@@ -183,3 +185,29 @@ def test_quick_job_reports_the_edge_offset_as_type_b_and_both_claims(quick_run):
     report = (out / "report.md").read_text()
     assert "Claim 1 (smaller than the paper's)" in report and "Claim 2 (within 3 u of zero)" in report
     assert "Type B" in report
+
+
+def test_quick_job_budgets_each_u_by_component_and_carries_the_offset_through_the_calibration(quick_run):
+    out, _ = quick_run
+    d = out / "section_vb"
+    t1 = json.loads((d / "table1.json").read_text())
+    t2 = json.loads((d / "table2.json").read_text())
+    parts = ("edge", "calib", "offset", "method")
+    for comp, total in [(t1["deviation"]["u_components_deg"], t1["deviation"]["u_deg"]),
+                        (t1["average"]["u_components_deg"], t1["average"]["u_deg"]),
+                        (t2["deviation"]["u_rms_components_mm"], t2["deviation"]["u_rms_mm"])]:
+        np.testing.assert_allclose(np.sqrt(sum(np.square(comp[p]) for p in parts)), total, rtol=1e-9)
+        np.testing.assert_allclose(comp["c"], total, rtol=1e-12)
+    # the chain's bias is common to the six circles and absent from the reference
+    assert all(u == 0.0 for u in t1["reference_calibration"]["u_components_deg"]["method"])
+    assert all(u > 0.0 for u in t1["average"]["u_components_deg"]["method"])
+    # the edge detector's offset moves the calibration: the re-calibrations at +-h differ
+    cal = json.loads((d / "calibration.json").read_text())
+    sh = cal["cache"]["offset_shifts"]
+    assert sh["h_px"] > 0 and sh["names"][:4] == ["fx", "fy", "cx", "cy"]
+    for arc in ("front", "back"):
+        plus, minus = np.array(sh[arc + "+"]), np.array(sh[arc + "-"])
+        assert np.all(np.isfinite(plus)) and np.max(np.abs(plus[:4] - minus[:4])) > 1e-3, arc
+    cb = json.loads((d / "chain_bias.json").read_text())
+    assert cb["n_holes"] >= 20 and len(cb["u_type_b"]) == 6 and all(u > 0 for u in cb["u_type_b"])
+    assert "u_method" in (d / "table1.md").read_text() and "u_calib" in (d / "table2.md").read_text()

@@ -15,7 +15,7 @@ import pytest
 
 import render
 import importlib
-from estimate.edges_moment import _area_ratio
+from estimate.moment_area import area_ratio as _area_ratio
 from estimate.measure import measure, plate_normal
 from _measure_helpers import chain_models, small_plate_scene
 

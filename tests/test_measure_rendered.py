@@ -84,17 +84,19 @@ def test_distortion_compensation_matters(thin_frame):
 
 
 # RMS tolerances (px): 0.02 is the bound, met by the moment detector on
-# a thin plate (measured 0.007) and on a thick one whose hole walls do not
+# a thin plate (measured 0.006), on a thick one whose hole walls do not
 # reflect (0.006: the detector follows each rim with its own curvature,
-# estimate.edges.RimPair). The others are regression guards at their measured
-# values plus ~25 %, NOT the bound: gradient thin 0.020, thick 0.018
-# (dark wall) and 0.027 (lit wall, the wall's step within its filter); moment
-# with the lit wall 0.030 (the wall's level is not uniform along its
-# crescent; was 0.061 with one ellipse's geometry and one outside level).
+# estimate.edges.RimPair) and on one whose walls do (0.008: the wall model of
+# estimate.edges_wall, with the face level outside the front rim and each
+# window's own wall level; was 0.030 with the window's mixed wall-and-face
+# pixels as the face level, 0.061 with one ellipse's geometry and one outside
+# level). The gradient's are regression guards at their measured values plus
+# ~25 %, NOT the bound: thin 0.020, thick 0.018 (dark wall) and 0.027
+# (lit wall, the wall's step within its filter).
 @pytest.mark.parametrize("thickness, wall, detector, tol", [
     (0.0, 0.2, "moment", 0.02), (0.0, 0.2, "gradient", 0.025),
     (6.0, 0.0, "moment", 0.02), (6.0, 0.0, "gradient", 0.023),
-    (6.0, 0.2, "moment", 0.038), (6.0, 0.2, "gradient", 0.034)])
+    (6.0, 0.2, "moment", 0.02), (6.0, 0.2, "gradient", 0.034)])
 def test_noise_free_edges_on_the_truth_boundary(thickness, wall, detector, tol):
     # The radiance at 64 spp is the sensor-noise-free image (a box-filtered
     # area sample; its Monte Carlo coverage noise is ~0.01 px on an edge, see

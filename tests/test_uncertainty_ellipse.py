@@ -96,3 +96,25 @@ def test_algebraic_start_is_estimates_direct_fit(ellipse):
     pts = ellipse.boundary_points(25) + np.random.default_rng(5).normal(0, 0.5, (25, 2))
     e, _ = E.conic_to_shape(fit_ellipse(pts, method="algebraic").conic.matrix)
     assert np.allclose(E.algebraic_fit(pts), e, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("axis_ratio", [0.34, 0.17, 0.087])  # tilts of ~70, 80 and 85 degrees
+def test_distances_exact_on_very_eccentric_ellipses(axis_ratio):
+    """Points up to 3 px either side of an eccentric ellipse (past the evolute
+    near the major axis' ends, where a few Newton steps alone land on the far
+    side of the ellipse) get their exact Eberly distance."""
+    a, b, theta, c = 26.0, 26.0 * axis_ratio, 0.4, (310.0, 240.0)
+    conic = Conic.from_ellipse(c[0], c[1], a, b, theta)
+    rng = np.random.default_rng(7)
+    t, off = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(-3.0, 3.0, 3000)
+    ct, st = np.cos(theta), np.sin(theta)
+    x, y = a * np.cos(t), b * np.sin(t)
+    n = np.stack([np.cos(t) / a, np.sin(t) / b], -1)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    local = np.stack([x, y], -1) + off[:, None] * n
+    pts = np.stack([c[0] + ct * local[:, 0] - st * local[:, 1], c[1] + st * local[:, 0] + ct * local[:, 1]], -1)
+    e, valid = E.conic_to_shape(conic.matrix)
+    assert valid
+    exact, _ = ellipse_distance(pts, conic)
+    got = E.distances(pts, e, iterations=E.foot_iterations_for(axis_ratio))
+    assert np.max(np.abs(got - exact)) < 1e-8

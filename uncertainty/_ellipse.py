@@ -37,6 +37,7 @@ import numpy as np
 
 from estimate import EstimateError
 from estimate import fit_algebraic
+from estimate.ellipse_distance import foot_points_local
 
 from ._errors import SolverError
 
@@ -84,12 +85,62 @@ def shape_axes(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     return a, b, np.cos(phi), np.sin(phi)
 
 
-def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False):
+def foot_iterations_for(axis_ratio: float) -> int:
+    """Newton iterations of the foot-point solve that reach ~1e-7 px for ellipses
+    of minor/major ``axis_ratio`` and points up to ~3 px off the curve: the
+    elliptic-angle start is exact for a circle and its error grows with the
+    eccentricity. Measured against 6 iterations (80 points at 5x the 0.2 px
+    bench noise, 5 seeds): 1 iteration 1e-14 px at 5 deg tilt and 1e-10 px at
+    20 deg (b/a >= 0.94); 2 iterations 1e-14 px at 40 deg and 3e-7 px at 60 deg
+    (b/a >= 0.5); beyond that :data:`FOOT_ITERATIONS`."""
+    if axis_ratio >= 0.94:
+        return 1
+    if axis_ratio >= 0.5:
+        return 2
+    return FOOT_ITERATIONS
+
+
+#: Newton step (rad of elliptic angle) below which a foot point counts as
+#: converged: the distance's error is second order in it, < 1e-9 px here.
+_FOOT_STEP_TOL = 1e-6
+
+
+def _fix_unconverged_feet(t, x, y, a, b):
+    """Re-solve, by estimate's exact Eberly root finding, the foot points the
+    few Newton steps did not get right: a step still above
+    :data:`_FOOT_STEP_TOL`, a foot in another quadrant than its point (Newton
+    jumped to the far side), or a point inside the ellipse deeper than the
+    smallest radius of curvature b^2/a (past the evolute several feet are
+    stationary and Newton may pick a wrong one). Measured (tests/test_uncertainty_ellipse.py):
+    with 3 steps alone 3 % of the points 3 px off an ellipse of b/a = 0.34
+    (70 deg) landed on the far side (distance error ~50 px); with this check
+    the error is < 1e-9 px at any eccentricity. Near-circles never trigger it,
+    so the posterior's cost is unchanged at moderate tilts."""
+    ct, st = np.cos(t), np.sin(t)
+    ab = a * a - b * b
+    g = ab * st * ct - x * a * st + y * b * ct
+    gp = ab * (ct * ct - st * st) - x * a * ct - y * b * st
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = np.abs(g / gp)
+    inside_deep = (x / a) ** 2 + (y / b) ** 2 < 1.0
+    inside_deep &= np.hypot(x - a * ct, y - b * st) > b * b / a
+    bad = ~(step < _FOOT_STEP_TOL) | (ct * x < 0) | (st * y < 0) | inside_deep
+    if not np.any(bad):
+        return t
+    ab_full = np.broadcast_arrays(a, b, x)
+    X0, X1 = foot_points_local(x[bad], y[bad], ab_full[0][bad], ab_full[1][bad])
+    t = t.copy()
+    t[bad] = np.arctan2(X1 / ab_full[1][bad], X0 / ab_full[0][bad])
+    return t
+
+
+def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, iterations: int = FOOT_ITERATIONS):
     """Signed orthogonal distances (..., N) of points (N, 2) or (..., N, 2) to
     ellipses with shape parameters (..., 5); positive outside.
 
     With ``with_foot`` also returns the foot points (..., N, 2) and the outward
-    unit normals there (..., N, 2), image frame.
+    unit normals there (..., N, 2), image frame. ``iterations``: Newton steps of
+    the foot-point solve (:func:`foot_iterations_for` picks fewer for near-circles).
     """
     a, b, c, s = (x[..., None] for x in shape_axes(e))
     dx = points[..., 0] - e[..., 0:1]
@@ -98,11 +149,12 @@ def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False):
     y = -s * dx + c * dy
     t = np.arctan2(a * y, b * x)
     ab = a * a - b * b
-    for _ in range(FOOT_ITERATIONS):
+    for _ in range(iterations):
         ct, st = np.cos(t), np.sin(t)
         g = ab * st * ct - x * a * st + y * b * ct
         gp = ab * (ct * ct - st * st) - x * a * ct - y * b * st
         t = t - g / np.where(gp != 0, gp, 1e-300)
+    t = _fix_unconverged_feet(t, x, y, a, b)
     ct, st = np.cos(t), np.sin(t)
     fx, fy = a * ct, b * st
     nx, ny = ct / a, st / b

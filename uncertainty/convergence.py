@@ -48,11 +48,31 @@ class ConvergenceReport:
     message: str = ""
 
 
-def autocorr_time(chain: np.ndarray) -> np.ndarray:
-    """Integrated autocorrelation time (D,) of a chain (steps, walkers, D), tol = 0."""
-    import emcee
+def autocorr_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
+    """Integrated autocorrelation time (D,) of a chain (steps, walkers, D).
 
-    return emcee.autocorr.integrated_time(chain, tol=0, quiet=True)
+    The estimator of ``emcee.autocorr.integrated_time`` (tol = 0): each walker's
+    normalised autocorrelation function by FFT, averaged over walkers, summed
+    to ``tau(M) = 2 sum_{t <= M} rho(t) - 1`` and cut at Sokal's window, the
+    smallest ``M >= c tau(M)``. Identical to emcee's to round-off
+    (tests/test_uncertainty_methods.py), but with every walker and parameter
+    in one real FFT of a fast length instead of one complex FFT per series: emcee's loop cost
+    about a sixth of a posterior's time (32 walkers x 5 parameters, every
+    100 steps)."""
+    from scipy import fft
+
+    x = np.asarray(chain, dtype=np.float64)
+    n_t = x.shape[0]
+    # any length >= 2 n_t - 1 gives the linear (not circular) autocorrelation exactly
+    n_fft = fft.next_fast_len(2 * n_t - 1, real=True)
+    f = fft.rfft(x - x.mean(axis=0), n=n_fft, axis=0)
+    acf = fft.irfft(f.real**2 + f.imag**2, n=n_fft, axis=0)[:n_t]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = (acf / acf[0]).mean(axis=1)  # (n_t, D)
+    taus = 2.0 * np.cumsum(rho, axis=0) - 1.0
+    m = np.arange(n_t)[:, None] < c * taus
+    window = np.where(m.any(axis=0), np.argmin(m, axis=0), n_t - 1)
+    return taus[window, np.arange(x.shape[2])]
 
 
 def run_until_converged(sampler, p0: np.ndarray, *, chunk: int = 250, max_steps: int = 20_000,

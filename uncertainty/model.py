@@ -10,7 +10,8 @@ Parameters ``theta = (phi1, phi2, cx, cy, cz[, log_sigma][, radius])``:
 * ``log_sigma``: the edge noise (px), when not given;
 * ``radius`` (mm): when unknown (two views).
 
-Likelihood: each undistorted edge point's signed orthogonal distance ``d_i``
+Prior: :mod:`uncertainty.priors` (default uniform in the tilt from the line
+of sight). Likelihood: each undistorted edge point's signed orthogonal distance ``d_i``
 to the projected circle (the exact image ellipse ``Q = H^-T diag(1,1,-1)
 H^-1``, ``H = K [r u, r v, c]``) is ``N(0, sigma^2)``, independent:
 ``log L = -sum d_i^2 / (2 sigma^2) - N log sigma - N log(2 pi) / 2``, summed
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._ellipse import conic_to_shape, distances
+from ._ellipse import FOOT_ITERATIONS, conic_to_shape, distances
 from .priors import PosePrior
 
 _LOG2PI = float(np.log(2 * np.pi))
@@ -57,12 +58,14 @@ class PoseModel:
     """Callable log-posterior (W, D) -> (W,) for one mode (see module docstring).
 
     ``frame`` (3, 3) has columns (m, w, d0); ``half`` is +1 or -1 (restrict
-    ``phi1`` to that sign) or 0 (no restriction).
+    ``phi1`` to that sign) or 0 (no restriction); ``foot_iterations``: Newton
+    steps of the point-to-ellipse distance (``_ellipse.foot_iterations_for``).
     """
 
     def __init__(self, views: list[View], frame: np.ndarray, prior: PosePrior, *, radius: float | None,
-                 sigma: float | None, half: int = 0):
+                 sigma: float | None, half: int = 0, foot_iterations: int = FOOT_ITERATIONS):
         self.views, self.frame, self.prior = views, frame, prior
+        self.foot_iterations = foot_iterations
         self.radius, self.sigma, self.half = radius, sigma, half
         names = ["phi1", "phi2", "cx", "cy", "cz"]
         if sigma is None:
@@ -120,6 +123,12 @@ class PoseModel:
         if self.radius is None:
             ok &= (rad >= p.radius_mm[0]) & (rad <= p.radius_mm[1])
         lp = -1.5 * np.log1p(t2.sum(axis=1)) + np.log1p(t2).sum(axis=1)
+        if p.normal == "uniform_tilt":
+            # density 1 / sin(tilt) per solid angle, tilt from the line of sight -c / |c|: sin = |n x c| / |c|
+            # (integrable at face-on; the floor only keeps a walker exactly on the axis finite)
+            nxc = _cross(n, c)
+            sin_t = np.sqrt(np.einsum("wi,wi->w", nxc, nxc) / np.einsum("wi,wi->w", c, c))
+            lp = lp - np.log(np.maximum(sin_t, 1e-12))
         return np.where(ok, lp, -np.inf)
 
     def residuals(self, theta: np.ndarray, unpacked=None) -> np.ndarray:
@@ -139,7 +148,7 @@ class PoseModel:
                 Q = np.swapaxes(Hinv, -1, -2) @ np.diag([1.0, 1.0, -1.0]) @ Hinv
                 e, valid = conic_to_shape(Q)
                 e = np.where(valid[:, None], e, np.nan)
-                out.append(distances(view.points, e))
+                out.append(distances(view.points, e, iterations=self.foot_iterations))
         return np.concatenate(out, axis=1)
 
     def log_likelihood(self, theta: np.ndarray, unpacked=None) -> np.ndarray:

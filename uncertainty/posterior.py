@@ -6,8 +6,11 @@ mirror plane between the two solutions (``sign(phi1)``, :mod:`uncertainty.model`
 so that each mode is the posterior *conditional on its branch*; the modes are
 reported separately and never pooled. Near face-on (tilts below about 5
 degrees, where the tilt enters the conic only quadratically) the two modes
-meet at the mirror plane: the restriction keeps them apart, and ``merged``
-says that they touch (each mode's phi1 is within 2 posterior sd of 0).
+meet at the mirror plane and the plane cuts one blob in two: ``merged`` says
+that they touch (a mode's phi1 mean within ``merge_sd`` = 3 posterior sd of
+the plane) and ``merged_mode`` is then their union, the one mode reported
+(:meth:`PosePosterior.nearest`, :attr:`PosePosterior.reported`); why and
+the measured effect on coverage: :mod:`uncertainty.merge`.
 
 Mode weights: from one image both branches give exactly the same conic and,
 with the symmetric prior, the same prior density, so their evidence ratio is
@@ -37,11 +40,12 @@ import numpy as np
 
 import estimate
 
-from ._ellipse import distance_jacobian, geometric_fit, shape_to_conic
+from ._ellipse import distance_jacobian, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
 from ._errors import PriorSupportError, SolverError, UncertaintyInputError
 from ._inputs import edge_points, intrinsics, optional_positive, positive
 from .angles import POSE_NAMES, pose_vector
 from .convergence import ConvergenceReport, gelman_rubin, run_until_converged
+from .merge import MERGE_SD, merge_modes, touching
 from .model import PoseModel, View
 from .priors import PosePrior
 from .summary import PoseSummary, from_samples
@@ -70,24 +74,33 @@ class Mode:
 
 @dataclass(frozen=True)
 class PosePosterior:
-    """The modes (one per branch, or one with a second view), whether they touch
-    (``merged``), the evidence ratio of the modes from the images alone, and
-    the wall-clock seconds of all sampling."""
+    """The modes (one per branch, each conditional on its branch; or one with a
+    second view), whether they touch (``merged``), their union when they do
+    (``merged_mode``, :mod:`uncertainty.merge`), the evidence ratio of the
+    modes from the images alone, and the wall-clock seconds of all sampling."""
 
     modes: tuple[Mode, ...]
     merged: bool
     evidence_ratio: float
     seconds: float
     prior: PosePrior
+    merged_mode: Mode | None = None
 
     @property
     def weights(self) -> np.ndarray:
         return np.array([m.weight for m in self.modes])
 
+    @property
+    def reported(self) -> tuple[Mode, ...]:
+        """What to report: the merged mode alone when the modes touch, else the modes."""
+        return (self.merged_mode,) if self.merged and self.merged_mode is not None else self.modes
+
     def nearest(self, normal) -> Mode:
-        """The mode whose mean normal is closest to ``normal``."""
+        """The reported mode (:attr:`reported`) whose mean normal is closest to
+        ``normal``: the merged mode whenever the modes touch, since then the
+        image does not tell the branches apart and neither half alone is a mode."""
         n = np.asarray(normal, dtype=np.float64)
-        return max(self.modes, key=lambda m: float(m.summary.estimate[3:6] @ n))
+        return max(self.reported, key=lambda m: float(m.summary.estimate[3:6] @ n))
 
 
 def _cone_frame(e: np.ndarray, K: np.ndarray, branch0_normal: np.ndarray) -> np.ndarray:
@@ -220,7 +233,8 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
               second_view=None, prior: PosePrior | None = None, weights=None, reference_normal=None,
               reference_sd_deg: float | None = None, n_walkers: int = 32, chunk: int = 100,
               max_steps: int = 20_000, factor: float = 50.0, tau_rtol: float = 0.1, n_runs: int = 1,
-              moves: str = "de", interval: str = "symmetric", seed=None) -> PosePosterior:
+              moves: str = "de", interval: str = "symmetric", merge_sd: float = MERGE_SD,
+              seed=None) -> PosePosterior:
     """emcee posterior of a circle's pose from its undistorted edge points.
 
     Parameters
@@ -247,6 +261,10 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
     moves : {"de", "stretch"}
     interval : {"symmetric", "shortest"}
         Kind of the 95 % coverage intervals.
+    merge_sd : float
+        The modes touch, and are reported merged, when a mode's phi1 mean is
+        within this many posterior sd of the mirror plane (:mod:`uncertainty.merge`);
+        0 never merges.
     seed : int or numpy Generator, optional
 
     Returns
@@ -274,6 +292,12 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
     sigma = optional_positive(sigma, "sigma")
     radius = optional_positive(radius, "radius")
     prior = prior if prior is not None else PosePrior()
+    try:
+        merge_sd = float(merge_sd)
+    except (TypeError, ValueError) as exc:
+        raise UncertaintyInputError(f"merge_sd must be a number >= 0, got {merge_sd!r}") from exc
+    if not (np.isfinite(merge_sd) and merge_sd >= 0):
+        raise UncertaintyInputError(f"merge_sd must be a finite number >= 0, got {merge_sd!r}")
     if n_walkers < 8 or n_runs < 1:
         raise UncertaintyInputError(f"need n_walkers >= 8 and n_runs >= 1, got {n_walkers}, {n_runs}")
     if radius is None and second_view is None:
@@ -285,6 +309,9 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
     d, _ = distance_jacobian(points, e)
     sigma0 = sigma if sigma is not None else float(np.sqrt(np.sum(d * d) / max(len(points) - 5, 1)))
     views = [View(points, K, np.zeros(3))]
+    a, b, _, _ = shape_axes(e)
+    # the posterior's ellipses stay within a few sd of the fit: its axis ratio sets the foot-point iterations
+    foot = foot_iterations_for(float(b / a))
     t0 = time.perf_counter()
     if second_view is None:
         try:
@@ -296,12 +323,13 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
         w = _weights(normals, weights, reference_normal, reference_sd_deg)
         modes = []
         for b, half in ((0, 1), (1, -1)):
-            model = PoseModel(views, frame, prior, radius=radius, sigma=sigma, half=half)
+            model = PoseModel(views, frame, prior, radius=radius, sigma=sigma, half=half, foot_iterations=foot)
             theta0 = model.pack(normals[b], centers[b], sigma=sigma0)[0]
             theta0[0] = half * max(abs(theta0[0]), 1e-9)
             modes.append(_sample_mode(model, theta0, sigma0, b, float(w[b]), rng, opts))
-        merged = any(abs(m.summary.extra["phi1_mean"]) < 2 * m.summary.extra["phi1_std"] for m in modes)
-        return PosePosterior(tuple(modes), merged, 1.0, time.perf_counter() - t0, prior)
+        merged = touching(modes, merge_sd)
+        union = merge_modes(modes, w, rng, interval=interval) if merged else None
+        return PosePosterior(tuple(modes), merged, 1.0, time.perf_counter() - t0, prior, union)
     # --- two views: the branch is resolved, one mode
     if len(second_view) == 2:
         points2, h = second_view
