@@ -41,7 +41,7 @@ import scipy.sparse
 
 import estimate
 
-from estimate.distortion import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+from estimate import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
 
 from ._errors import CalibDidNotConvergeError
 from ._rotation import rodrigues

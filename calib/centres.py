@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimate.distortion import distort_pixels
+from estimate import distort_pixels
 
 from ._rotation import rodrigues
 from .initial import InitialCalibration, _from_opencv, conic_center, ellipse_centres, fit_ellipse_direct

@@ -34,8 +34,8 @@ import cv2
 import numpy as np
 
 import estimate
-from estimate.aperture import aperture_arcs
-from estimate.edges import RimPair  # not re-exported by estimate (see the report)
+from estimate import aperture_arcs
+from estimate import RimPair
 
 from ._rotation import rodrigues
 from .plate import Plate

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 import estimate
-from estimate.distortion import distort_pixels
+from estimate import distort_pixels
 
 from ._rotation import rodrigues
 from .plate import Plate

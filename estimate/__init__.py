@@ -34,14 +34,23 @@ from .fit_algebraic import fit_algebraic
 from .kcr import conic_vector, kanatani_error, kcr_bound, kcr_centre_bound, kcr_rms
 
 # --- measuring chain (edges, detection, distortion, two-rim, measure) -----
-from .aperture import BACK_RIM, DROPPED, FRONT_RIM, ApertureBoundary, rim_circles, visible_aperture
-from .distortion import distort_normalized, distort_pixels, radial_monotonic_limit, undistort_normalized, undistort_pixels
+from .aperture import BACK_RIM, DROPPED, FRONT_RIM, ApertureBoundary, aperture_arcs, rim_circles, visible_aperture
+from .distortion import (
+    distort_normalized,
+    distort_pixels,
+    distortion_jacobian,
+    normalized_to_pixels,
+    pixels_to_normalized,
+    radial_monotonic_limit,
+    undistort_normalized,
+    undistort_pixels,
+)
 from .detect import Blob, Detections, Rejection, detect_holes
-from .edges import EdgePoints, subpixel_edges
+from .edges import EdgePoints, RimPair, subpixel_edges
 from .edges_gradient import estimate_blur_px, gradient_edges
 from .edges_moment import moment_edges
 from .grid import GridIdentification, identify_grid
 from .two_rim import RimSplit, TwoRimFit, common_mode_covariance, fit_two_rim_pose, split_rims
-from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, PlateNormal, measure, plate_normal
+from .measure import CameraModel, Measurement, MeasureFailure, PlateModel, PlateNormal, distorted_rims, measure, plate_normal
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -252,14 +252,10 @@ def boundary_pixels(conic: Conic, shape: tuple[int, int], margin: int) -> np.nda
     return pix[keep]
 
 
-def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: float) -> Levels:
-    """Grey levels inside and outside a blob, from pixels between ``inner_px``
-    and ``outer_px`` (first-order distance) from the coarse ellipse on either
-    side; medians, and standard deviations as 1.4826 MAD.
-
-    Raises :class:`ImageError` where either band is empty or the two levels
-    are equal (no contrast).
-    """
+def band_pixels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grey levels of the pixels between ``inner_px`` and ``outer_px``
+    (first-order distance, pixels) from a blob's coarse ellipse, inside and
+    outside it; a small blob's inner band starts at half its minor semi-axis."""
     e = conic.to_ellipse()
     r = e.a + outer_px + 1
     h, w = image.shape
@@ -273,6 +269,19 @@ def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     inner_in = min(inner_px, 0.5 * e.b)  # a small blob: its central pixels
     ins = vals[(dist <= -inner_in) & (dist >= -outer_px)]
     out = vals[(dist >= inner_px) & (dist <= outer_px)]
+    return ins, out
+
+
+def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: float) -> Levels:
+    """Grey levels inside and outside a blob, from pixels between ``inner_px``
+    and ``outer_px`` (first-order distance) from the coarse ellipse on either
+    side; medians, and standard deviations as 1.4826 MAD.
+
+    Raises :class:`ImageError` where either band is empty or the two levels
+    are equal (no contrast).
+    """
+    e = conic.to_ellipse()
+    ins, out = band_pixels(image, conic, inner_px, outer_px)
     if ins.size < 3 or out.size < 3:
         raise ImageError(
             f"too few pixels to estimate the grey levels around the blob at ({e.cu:.1f}, {e.cv:.1f}): "

@@ -35,6 +35,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from .edges import band_pixels
+
 
 def gradient_autocorrelation(sigma: float) -> np.ndarray:
     """Autocorrelations of the two derivative-of-Gaussian kernels
@@ -143,18 +145,6 @@ def band_noise_sd(image: np.ndarray, conic, inner_px: float, outer_px: float) ->
     :func:`estimate.edges.blob_levels`'s two bands (``inner_px`` to
     ``outer_px`` from the coarse ellipse, first-order distance), each by
     :func:`_clipped_sd`."""
-    e = conic.to_ellipse()
-    r = e.a + outer_px + 1
-    h, w = image.shape
-    u0, u1 = max(int(e.cu - r), 0), min(int(e.cu + r) + 1, w)
-    v0, v1 = max(int(e.cv - r), 0), min(int(e.cv + r) + 1, h)
-    vv, uu = np.mgrid[v0:v1, u0:u1]
-    pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
-        dist = conic.sampson_distance(pts)
-    vals = image[v0:v1, u0:u1].ravel()
-    inner_in = min(inner_px, 0.5 * e.b)
-    ins = vals[(dist <= -inner_in) & (dist >= -outer_px)]
-    out = vals[(dist >= inner_px) & (dist <= outer_px)]
+    ins, out = band_pixels(image, conic, inner_px, outer_px)
     return _clipped_sd(ins), _clipped_sd(out)
 __all__ = ["gradient_autocorrelation", "parabola_vertex", "vertex_sd", "measured_scatter_sd", "band_noise_sd"]

@@ -203,7 +203,7 @@ def run_combined_render_trial(params: dict, seed: int) -> dict[str, float]:
     branch of the two-fold ambiguity).
     """
     import estimate
-    from estimate.distortion import distort_pixels
+    from estimate import distort_pixels
 
     from ._errors import ExperimentError
 

@@ -36,7 +36,7 @@ def rim_pixels(setup: dict, n: int) -> np.ndarray:
     """``n`` exact image points (pixels, pinhole) of the rim, with the lens's
     ``k1`` distortion applied when ``distortion_k1`` is non-zero."""
     import estimate
-    from estimate.distortion import distort_pixels
+    from estimate import distort_pixels
 
     K = intrinsics(setup)
     uv = estimate.project_points(true_circle(setup).points(n), K)
@@ -47,7 +47,7 @@ def rim_pixels(setup: dict, n: int) -> np.ndarray:
 
 def fit_conic(points: np.ndarray, method: str):
     """The project's ellipse fit (``estimate.fit_ellipse``)."""
-    from estimate.fit import fit_ellipse
+    from estimate import fit_ellipse
 
     return fit_ellipse(points, method=method).conic
 

@@ -67,7 +67,7 @@ def to_world(center_cam, R, t) -> np.ndarray:
 def _circle_outputs(points_distorted, K, dist, R, t, radius, thickness, start):
     """(alpha, beta, gamma [deg], x_w, y_w, z_w [mm]) of one hole, and its fit."""
     import estimate
-    from estimate.distortion import undistort_pixels
+    from estimate import undistort_pixels
 
     und = undistort_pixels(points_distorted, K, dist)
     fit = estimate.fit_two_rim_pose(und, K, radius, thickness, initial=start)

@@ -13,8 +13,8 @@ GROSS_DEG = 5.0
 
 
 def _rim_pixels(circle, K, dist, n: int = 240) -> np.ndarray:
-    from estimate.distortion import distort_pixels
-    from estimate.projection import project_points
+    from estimate import distort_pixels
+    from estimate import project_points
 
     nrm = circle.normal
     helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])

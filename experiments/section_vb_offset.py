@@ -136,8 +136,8 @@ def edge_offset_from(per_hole: np.ndarray, tilts_deg) -> EdgeOffset:
 
 
 def _distorted_rim(circle, K, dist, n: int = 360) -> np.ndarray:
-    from estimate.distortion import distort_pixels
-    from estimate.projection import project_points
+    from estimate import distort_pixels
+    from estimate import project_points
 
     return distort_pixels(project_points(circle.points(n), K), K, dist)
 

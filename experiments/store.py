@@ -44,6 +44,17 @@ def trial_key(params: dict[str, Any], seed: int) -> str:
     return hashlib.sha256(canonical_json({"params": params, "seed": int(seed)}).encode()).hexdigest()[:24]
 
 
+def _read_umask() -> int:
+    """The process' umask (read by setting and restoring it, once, at import:
+    not while worker threads create files)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+
+
 def atomic_write_text(path: Path | str, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (temp file in the same directory,
     flushed and fsynced, then :func:`os.replace`)."""
@@ -60,6 +71,8 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        # mkstemp creates 0600; results are for users to open: the umask's usual mode
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
