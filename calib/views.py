@@ -145,22 +145,15 @@ def _sigmas(view: View, lab, n: int, i: int) -> np.ndarray:
     return s
 
 
-def _per_independent(view: View, lab, i: int) -> float:
-    if view.points_per_independent is None or lab not in view.points_per_independent:
-        return 1.0
-    k = float(view.points_per_independent[lab])
+def _hole_number(table: dict | None, name: str, lab, i: int, default: float) -> float:
+    """A view's per-hole number ``table[lab]`` (``points_per_independent`` or
+    ``window_px``, both >= 1), or ``default`` where the view gives none."""
+    if table is None or lab not in table:
+        return default
+    k = float(table[lab])
     if not np.isfinite(k) or k < 1:
-        raise InvalidCalibInputError(f"view {i}, hole {lab}: points_per_independent must be finite and >= 1, got {k}")
+        raise InvalidCalibInputError(f"view {i}, hole {lab}: {name} must be finite and >= 1, got {k}")
     return k
-
-
-def _window(view: View, lab, i: int) -> float:
-    if view.window_px is None or lab not in view.window_px:
-        return 0.0
-    w = float(view.window_px[lab])
-    if not np.isfinite(w) or w < 1:
-        raise InvalidCalibInputError(f"view {i}, hole {lab}: window_px must be finite and >= 1, got {w}")
-    return w
 
 
 def _common(view: View, lab, n: int, i: int):
@@ -219,8 +212,8 @@ def flatten_views(views, plate: Plate) -> ViewData:
             hole_xyz.append(plate.hole_centers([lab])[0] + off)
             pts.append(p)
             pt_sig.append(_sigmas(view, lab, len(p), i))
-            pt_k.append(np.full(len(p), _per_independent(view, lab, i)))
-            windows.append(_window(view, lab, i))
+            pt_k.append(np.full(len(p), _hole_number(view.points_per_independent, "points_per_independent", lab, i, 1.0)))
+            windows.append(_hole_number(view.window_px, "window_px", lab, i, 0.0))
             gains.append(_common(view, lab, len(p), i))
             pt_hole.append(np.full(len(p), len(hole_view) - 1))
             slices.append(slice(m, m + len(p)))
