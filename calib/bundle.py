@@ -47,6 +47,7 @@ from ._errors import CalibDidNotConvergeError
 from ._rotation import rodrigues
 from .model import DistortionModel
 from .views import ViewData
+from .whiten import CommonModeWhitening
 
 #: Residual (in sigmas) returned for every point when a trial step makes a
 #: rim's image degenerate (the solver then rejects the step).
@@ -69,6 +70,9 @@ class BundleProblem:
     data: ViewData
     model: DistortionModel
     thickness_mm: float
+    #: Generalised least squares for the holes' common-mode noise
+    #: (:mod:`calib.whiten`); None: ordinary weighted least squares.
+    whitening: CommonModeWhitening | None = None
 
     @property
     def n_camera(self) -> int:
@@ -115,9 +119,11 @@ class BundleProblem:
         return dist_px / _distortion_metric(xy_u, normal, K, dist)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Weighted residuals (M,): signed distances divided by each point's sigma."""
+        """Weighted residuals (M,): signed distances divided by each point's
+        sigma, whitened for the holes' common modes when ``whitening`` is set."""
         try:
-            return self.signed_distances_px(x) / self.data.point_sigma
+            r = self.signed_distances_px(x) / self.data.point_sigma
+            return r if self.whitening is None else self.whitening.apply(r)
         except (estimate.DegenerateConicError, estimate.InvalidInputError):
             # a trial step that makes a rim's image degenerate, or a distortion
             # that folds over inside the image (no unique undistortion)

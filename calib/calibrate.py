@@ -29,8 +29,10 @@ from .initial import InitialCalibration, initial_calibration
 from .model import DistortionModel
 from .plate import Plate
 from .views import View, ViewData, flatten_views
+from .whiten import common_mode_whitening
 
 METHODS = ("conics", "centres", "opencv")
+WEIGHTINGS = ("gls", "ols")
 
 
 def _pose_names(n_groups: int) -> list[str]:
@@ -90,6 +92,7 @@ def calibrate_from_edges(
     method: str = "conics",
     thickness_mm: float | None = None,
     max_nfev: int = 100,
+    weighting: str = "gls",
 ) -> Calibration:
     """Calibrate from the edge points of identified holes.
 
@@ -102,6 +105,11 @@ def calibrate_from_edges(
         (iteratively corrected ellipse centres) or ``"opencv"`` (the baseline).
     thickness_mm : plate thickness for the two-rim model; default the plate's.
     max_nfev : the bundle's evaluation budget.
+    weighting : ``"gls"`` (default): the bundle's residuals are whitened for
+        each hole's common-mode (grey-level) noise where the views carry it
+        (:mod:`calib.whiten`); ``"ols"``: ordinary weighted least squares,
+        the common modes only in the covariance. Views without common-mode
+        gains give the same result either way.
 
     Returns
     -------
@@ -127,6 +135,8 @@ def calibrate_from_edges(
     T = plate.thickness_mm if thickness_mm is None else float(thickness_mm)
     if not np.isfinite(T) or T < 0:
         raise InvalidCalibInputError(f"thickness_mm must be >= 0, got {T}")
+    if weighting not in WEIGHTINGS:
+        raise InvalidCalibInputError(f"unknown weighting {weighting!r}; known: {WEIGHTINGS}")
     data = flatten_views(views, plate)
     init = initial_calibration(data, cam)
     if method == "opencv":
@@ -135,14 +145,15 @@ def calibrate_from_edges(
         return _from_initial(data, cam, init, "opencv")
     if method == "centres":
         return _from_initial(data, cam, refine_centres(data, cam, T), "centres")
-    return _bundle(data, cam, init, T, max_nfev)
+    return _bundle(data, cam, init, T, max_nfev, weighting)
 
 
-def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: float, max_nfev: int) -> Calibration:
-    problem = BundleProblem(data, cam, T)
+def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: float, max_nfev: int,
+            weighting: str = "gls") -> Calibration:
+    problem = BundleProblem(data, cam, T, common_mode_whitening(data) if weighting == "gls" else None)
     result = refine(problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs), max_nfev=max_nfev)
     names = list(cam.camera_names) + _pose_names(data.n_groups)
-    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data)
+    cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data, problem.whitening)
     K, dist, rv, tv = problem.unpack(result.x)
     vr, vt = _view_poses(data, rv, tv)
     d_px = problem.signed_distances_px(result.x)
@@ -167,6 +178,7 @@ def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: f
             "nfev": result.nfev,
             "solver": result.message,
             "gauss_newton_promise": result.gauss_newton_promise,
+            "weighting": "gls" if problem.whitening is not None else "ols",
             "initial": _initial_info(init),
             "plate": data.plate.to_dict(),
         },

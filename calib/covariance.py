@@ -88,10 +88,14 @@ def parameter_covariance(
     residuals: np.ndarray,
     names: list[str],
     data=None,
+    whitening=None,
 ) -> tuple[np.ndarray, float]:
     """``(Sigma, s2)``: the covariance (n, n) of the parameters and the residual
     variance; with ``data`` (:class:`calib.views.ViewData`) the sandwich for
     its points' correlation, else independent residuals (module docstring).
+    ``whitening`` (:class:`calib.whiten.CommonModeWhitening`): the residuals
+    and Jacobian are whitened ones, and the data errors enter the estimate
+    through ``W J`` (:mod:`calib.whiten`).
     Raises :class:`DegenerateViewsError` naming the worst-determined parameter
     when ``J^T J`` is (numerically) singular."""
     J = jacobian
@@ -111,6 +115,7 @@ def parameter_covariance(
     Hinv = ((V / w) @ V.T) / np.outer(dscale, dscale)
     if data is None:
         return s2 * Hinv, s2
-    B = correlated_information(J, data)
+    Jd = J.toarray() if scipy.sparse.issparse(J) else np.asarray(J)
+    B = correlated_information(Jd if whitening is None else whitening.apply(Jd), data)
     cov = Hinv @ B @ Hinv
     return s2 * 0.5 * (cov + cov.T), s2
