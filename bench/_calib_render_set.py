@@ -3,10 +3,22 @@
 A set is ``n_views`` Mitsuba renders of ``render.default_scene`` (640 x 480,
 fx = fy = 1900 px, the ccd_1990 sensor) with k1 = -0.12, the plate 0 or 6 mm
 thick, each view aimed at the hole grid's centre (``render.look_at_plate``)
-from 650-900 mm at a tilt of 10-60 degrees, with the tilt axis turned about
-the plate normal and the camera rolled about its axis so that the views'
-rotation axes differ (Zhang's method needs that). Poses whose holes come
-within ``MARGIN_PX`` of the image border are redrawn.
+from 650-900 mm at a tilt of 10-60 degrees, the plate turned at random about
+its normal and the camera rolled about its axis. Two view sets (``VIEW_SETS``):
+
+* ``"azimuth"`` (the default): the roll is uniform over 360 degrees, so the
+  views' tilt axes point every way in the image, as when a plate is tilted
+  left, right, up and down by hand;
+* ``"axis"``: the roll within +-15 degrees, so every tilt axis lies within 15
+  degrees of the camera's x axis (a tilting stage; session 2's set). Its
+  perspective leaves cy 3x less well determined than cx (ours with
+  independent 0.011 px edge noise: sigma cy 0.067 px against 0.020 px on the
+  azimuth set) and puts OpenCV's ellipse-centre bias into cy (6 mm plate:
+  -0.7 to -0.9 px noise-free).
+
+Turning the plate about its normal alone does not turn its tilt axis in the
+camera frame. Poses whose holes come within ``MARGIN_PX`` of the image border
+are redrawn.
 
 Only the linear radiance is cached (``.cache/bench_calib/<hash>.npz``, the hash
 of the scene, spp, seed and variant): the sensor noise is re-applied per draw
@@ -103,9 +115,14 @@ def base_scene(thickness_mm: float, k1: float = -0.12) -> render.Scene:
     return scene.with_light(back_margin_mm=LIGHT_MARGIN_MM)
 
 
-def draw_scenes(thickness_mm: float, n_views: int, seed: int) -> list[tuple[render.Scene, float, float]]:
+#: Camera roll range (degrees) of each view set (see the module docstring).
+VIEW_SETS = {"azimuth": 180.0, "axis": 15.0}
+
+
+def draw_scenes(thickness_mm: float, n_views: int, seed: int, view_set: str = "azimuth") -> list[tuple[render.Scene, float, float]]:
     """``n_views`` scenes (with their tilt and distance) whose holes all fit the
     image; tilts spread over 10-60 degrees, the rest drawn at random."""
+    roll = VIEW_SETS[view_set]
     rng = np.random.default_rng(seed)
     base = base_scene(thickness_mm)
     tilts = np.linspace(10.0, 60.0, n_views)
@@ -113,7 +130,7 @@ def draw_scenes(thickness_mm: float, n_views: int, seed: int) -> list[tuple[rend
     for tilt in tilts:
         while True:
             d = rng.uniform(650.0, 900.0)
-            pose = view_pose(base.plate, tilt, d, rng.uniform(0.0, 360.0), rng.uniform(-15.0, 15.0))
+            pose = view_pose(base.plate, tilt, d, rng.uniform(0.0, 360.0), rng.uniform(-roll, roll))
             scene = base.with_camera(pose=pose)
             if _fits(scene):
                 out.append((scene, float(tilt), float(d)))
@@ -139,10 +156,11 @@ def cached_radiance(scene: render.Scene, spp: int, seed: int, variant: str = ren
     return radiance
 
 
-def rendered_set(thickness_mm: float, n_views: int = 10, spp: int = 64, seed: int = 5) -> list[RenderedView]:
+def rendered_set(thickness_mm: float, n_views: int = 10, spp: int = 64, seed: int = 5,
+                 view_set: str = "azimuth") -> list[RenderedView]:
     """The rendered views of one plate (see the module docstring)."""
     views = []
-    for i, (scene, tilt, d) in enumerate(draw_scenes(thickness_mm, n_views, seed)):
+    for i, (scene, tilt, d) in enumerate(draw_scenes(thickness_mm, n_views, seed, view_set)):
         T = scene.plate_to_camera
         views.append(RenderedView(scene, cached_radiance(scene, spp, seed * 100 + i), T.R, T.t, tilt, d))
     return views

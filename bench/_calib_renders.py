@@ -105,6 +105,34 @@ def draw_sensor(sensor, draw: int):
     return dataclasses.replace(sensor, fixed_pattern_seed=int(sensor.fixed_pattern_seed) + 7919 * (draw + 1))
 
 
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """What a rendered run measures: the view set (``_calib_render_set.VIEW_SETS``),
+    the edge window of our detector (``"square"`` or ``"band"``), our
+    bundle's weighting (``calib.calibrate_from_edges``), views, spp."""
+
+    view_set: str = "azimuth"
+    window: str = "square"
+    weighting: str = "gls"
+    n_views: int = 10
+    #: 256, not 64: the renderer's sampling noise is frozen into the cached
+    #: radiance (the same in every noise draw), so it acts as a bias of every
+    #: method. Measured on a thin-plate view: 0.0019 px per hole centre at
+    #: 64 spp, about the sensor noise's effect on an efficient detector.
+    spp: int = 256
+
+    @property
+    def edge_options(self) -> dict:
+        return dict(EDGE_OPTIONS, **({} if self.window == "square" else {"window": self.window}))
+
+    def key(self) -> dict:
+        """The configuration plus a hash of the estimate/ and calib/ sources: a
+        stored draw is reused (resume) only under the same key."""
+        from experiments.section_vb_setup import code_version
+
+        return dict(dataclasses.asdict(self), code=code_version())
+
+
 def one_draw(args) -> dict:
     """All three calibrations of one noise draw of one plate: OpenCV's own
     circle-grid pipeline, OpenCV on our first edges' ellipse centres, and
@@ -112,13 +140,13 @@ def one_draw(args) -> dict:
     plate, edges again on the calibrated rims)."""
     from calib.images import calibrate_detected, detect_views, edge_view
 
-    thickness_mm, draw, n_views, spp = args
-    views = rendered_set(thickness_mm, n_views, spp, SEED)
+    thickness_mm, draw, cfg = args
+    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set)
     plate = calib.Plate(thickness_mm=thickness_mm)
     images = [render.apply_sensor(v.radiance, draw_sensor(v.scene.sensor, draw), DRAW_SEED0 + 100 * draw + i)
               for i, v in enumerate(views)]
     t0 = time.perf_counter()
-    dets = detect_views(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options=EDGE_OPTIONS)
+    dets = detect_views(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options=cfg.edge_options)
     first = [edge_view(d) for d in dets]
     out = {"draw": draw, "edges_s": time.perf_counter() - t0}
     out["edge_sigma_px"] = float(np.sqrt(np.mean(np.concatenate([np.asarray(s) ** 2 for v in first for s in (v.sigmas or {}).values()]))))
@@ -127,7 +155,7 @@ def one_draw(args) -> dict:
     out["opencv_ellipses"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
     out["opencv_ellipses"]["seconds"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cal = calibrate_detected(dets, plate, model="k1k2", arcs=ARCS, first_views=first)
+    cal = calibrate_detected(dets, plate, model="k1k2", arcs=ARCS, first_views=first, weighting=cfg.weighting)
     out["conics"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
     out["conics"]["seconds"] = time.perf_counter() - t0
     out["conics"]["rim_passes"] = cal.info["rim_passes"]
@@ -136,10 +164,10 @@ def one_draw(args) -> dict:
     return out
 
 
-def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, n_views: int, spp: int) -> dict:
+def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, cfg: RunConfig) -> dict:
     """The synthetic-edge mode on the rendered set's camera and poses: exact
     apertures, Gaussian noise of the rendered edges' sigma, ~as many points."""
-    views = rendered_set(thickness_mm, n_views, spp, SEED)
+    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set)
     s = views[0].scene
     cam = SyntheticCamera(s.camera.K, np.asarray(s.camera.distortion), (s.camera.width, s.camera.height))
     plate = calib.Plate(thickness_mm=thickness_mm)
@@ -183,8 +211,9 @@ def summarise(draws: list[dict]) -> dict:
     return s
 
 
-def print_rendered(T: float, summ: dict, synth: dict, first: dict) -> None:
-    print(f"\n== rendered, plate {T:g} mm, 10 views, 64 spp, ccd_1990, k1 = -0.12 ==")
+def print_rendered(T: float, summ: dict, synth: dict, first: dict, cfg: RunConfig) -> None:
+    print(f"\n== rendered, plate {T:g} mm, {cfg.n_views} views ({cfg.view_set} set), {cfg.spp} spp, ccd_1990, k1 = -0.12;"
+          f" ours: {cfg.window} windows, {cfg.weighting} ==")
     print("draw 0: error (estimate - truth); px, k dimensionless; poses: RMS over views")
     print(f"{'method':<16}" + "".join(f"{p:>9}" for p in PARAMS) + f"{'rot deg':>9}{'t mm':>8}{'RMS px':>8}")
     for m in METHODS:
@@ -208,11 +237,12 @@ def floors(summ: dict) -> dict:
     return out
 
 
-def _plate_result(T: float, n_views: int, spp: int, draws: list[dict], seconds: float, synth: dict | None) -> dict:
-    views = rendered_set(T, n_views, spp, SEED)
+def _plate_result(T: float, cfg: RunConfig, draws: list[dict], seconds: float, synth: dict | None) -> dict:
+    views = rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set)
     summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
     return {
         "thickness_mm": T,
+        "config": cfg.key(),
         "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
         "edge_sigma_px": float(np.mean([d["edge_sigma_px"] for d in draws])),
         "seconds": seconds,
@@ -224,46 +254,59 @@ def _plate_result(T: float, n_views: int, spp: int, draws: list[dict], seconds: 
     }
 
 
-def plate_path(T: float) -> Path:
+def plate_path(T: float, cfg: RunConfig) -> Path:
     """Per-plate results (written after every draw, so a stopped run keeps its draws)."""
-    return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}.json"
+    tag = "" if (cfg.window, cfg.weighting, cfg.spp) == ("square", "gls", 256) else f"_{cfg.window}_{cfg.weighting}_{cfg.spp}spp"
+    return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}_{cfg.view_set}{tag}.json"
 
 
-def run_rendered_plate(T: float, n_draws: int, jobs: int, n_views: int, spp: int, max_seconds: float) -> dict:
-    """The noise draws of one plate (stopping early, with the draws done, past
-    ``max_seconds``), then the synthetic-edge comparison on the same poses."""
+def _stored_draws(T: float, cfg: RunConfig) -> list[dict]:
+    """The draws a previous run of the same configuration and code left (resume)."""
+    path = plate_path(T, cfg)
+    if not path.is_file():
+        return []
+    old = json.loads(path.read_text())
+    return old["draws"] if old.get("config") == cfg.key() else []
+
+
+def run_rendered_plate(T: float, n_draws: int, jobs: int, cfg: RunConfig, max_seconds: float) -> dict:
+    """The noise draws of one plate (resuming from the stored draws of the same
+    configuration; stopping early, with the draws done, past ``max_seconds``),
+    then the synthetic-edge comparison on the same poses."""
     from multiprocessing import get_context
 
     from experiments.store import atomic_write_text
 
-    rendered_set(T, n_views, spp, SEED)  # renders (once) before the workers start
+    rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set)  # renders (once) before the workers start
     t0 = time.perf_counter()
-    args = [(T, d, n_views, spp) for d in range(n_draws)]
-    draws: list[dict] = []
+    draws: list[dict] = _stored_draws(T, cfg)[:n_draws]
+    if draws:
+        print(f"plate {T:g} mm: resuming after {len(draws)} stored draws", flush=True)
+    args = [(T, d, cfg) for d in range(len(draws), n_draws)]
     with get_context("fork").Pool(jobs) as pool:
         for d in pool.imap(one_draw, args):
             draws.append(d)
-            atomic_write_text(plate_path(T), json.dumps(_plate_result(T, n_views, spp, draws, time.perf_counter() - t0, None)))
+            atomic_write_text(plate_path(T, cfg), json.dumps(_plate_result(T, cfg, draws, time.perf_counter() - t0, None)))
             print(f"plate {T:g} mm: draw {len(draws)}/{n_draws} ({time.perf_counter() - t0:.0f} s)", flush=True)
             if time.perf_counter() - t0 > max_seconds:
                 print(f"plate {T:g} mm: stopping after {len(draws)} draws (--max-seconds {max_seconds:g})", flush=True)
                 pool.terminate()
                 break
     sigma = float(np.mean([d["edge_sigma_px"] for d in draws]))
-    synth = synthetic_same_poses(T, sigma, min(len(draws), 10), n_views, spp)
-    res = _plate_result(T, n_views, spp, draws, time.perf_counter() - t0, synth)
-    atomic_write_text(plate_path(T), json.dumps(res, indent=1))
-    print_rendered(T, res["repeated"], synth, draws[0])
+    synth = synthetic_same_poses(T, sigma, min(len(draws), 10), cfg)
+    res = _plate_result(T, cfg, draws, time.perf_counter() - t0, synth)
+    atomic_write_text(plate_path(T, cfg), json.dumps(res, indent=1))
+    print_rendered(T, res["repeated"], synth, draws[0], cfg)
     print("floors:", json.dumps(res["floors"], indent=None, default=lambda x: round(x, 2)))
     return res
 
 
-def merge_plates(n_views: int, spp: int) -> Path:
+def merge_plates(cfg: RunConfig) -> Path:
     """bench_calib_rendered.json from the per-plate files present."""
     from experiments.store import atomic_write_text
 
-    plates = [json.loads(plate_path(T).read_text()) for T in (0.0, 6.0) if plate_path(T).is_file()]
-    results = {"mode": "rendered", "n_views": n_views, "spp": spp, "edge_options": EDGE_OPTIONS, "arcs": ARCS,
+    plates = [json.loads(plate_path(T, cfg).read_text()) for T in (0.0, 6.0) if plate_path(T, cfg).is_file()]
+    results = {"mode": "rendered", "config": dataclasses.asdict(cfg), "edge_options": cfg.edge_options, "arcs": ARCS,
                "noise": "temporal noise and the fixed pattern (PRNU, DSNU) drawn afresh per draw; render noise fixed",
                "n_draws": [p["n_draws"] for p in plates], "plates": plates}
     out = ROOT / "bench" / "results" / "bench_calib_rendered.json"
@@ -271,8 +314,8 @@ def merge_plates(n_views: int, spp: int) -> Path:
     return out
 
 
-def main_rendered(n_draws: int, jobs: int, n_views: int = 10, spp: int = 64, plates=(0.0, 6.0),
+def main_rendered(n_draws: int, jobs: int, cfg: RunConfig, plates=(0.0, 6.0),
                   max_seconds: float = float("inf")) -> None:
     for T in plates:
-        run_rendered_plate(float(T), n_draws, jobs, n_views, spp, max_seconds)
-    print(f"\nwrote {merge_plates(n_views, spp)}")
+        run_rendered_plate(float(T), n_draws, jobs, cfg, max_seconds)
+    print(f"\nwrote {merge_plates(cfg)}")

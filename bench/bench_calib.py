@@ -19,12 +19,14 @@ OpenCV's own circle-grid pipeline (findCirclesGrid + calibrateCamera), OpenCV
 on our first edges' ellipse centres, and ours (``calib.calibrate_images``'
 chain: edges, the conic bundle, on the 6 mm plate edges again on the
 calibrated rims). Per-plate results are written after every draw
-(bench/results/bench_calib_rendered_T<mm>.json), then merged into
+(bench/results/bench_calib_rendered_T<mm>_<view set>[_<window>_<weighting>].json), then merged into
 bench/results/bench_calib_rendered.json.
 
 Usage: ``python bench/bench_calib.py [--quick]`` or
 ``python bench/bench_calib.py --rendered [--draws 50] [--jobs 1] [--plates 0 6]
-[--max-seconds S] [--merge]``.
+[--view-set azimuth|axis] [--window square|band] [--weighting gls|ols] [--spp 256]
+[--max-seconds S] [--merge]``; a stopped rendered run resumes from its
+stored draws when run again with the same options and code.
 """
 
 from __future__ import annotations
@@ -116,14 +118,20 @@ def main() -> None:
     ap.add_argument("--plates", type=float, nargs="+", default=[0.0, 6.0], help="plate thicknesses (mm) of the rendered mode")
     ap.add_argument("--max-seconds", type=float, default=float("inf"), help="rendered mode: stop a plate's draws after this long")
     ap.add_argument("--merge", action="store_true", help="rendered mode: only merge the per-plate result files")
+    ap.add_argument("--view-set", choices=("azimuth", "axis"), default="azimuth",
+                    help="rendered mode: tilt axes every way (default) or within 15 deg of the camera's x axis")
+    ap.add_argument("--window", choices=("square", "band"), default="square", help="rendered mode: our edge detector's window")
+    ap.add_argument("--weighting", choices=("gls", "ols"), default="gls", help="rendered mode: our bundle's weighting")
+    ap.add_argument("--spp", type=int, default=256, help="rendered mode: samples per pixel of the (cached) renders")
     args = ap.parse_args()
     if args.rendered:
-        from _calib_renders import main_rendered, merge_plates
+        from _calib_renders import RunConfig, main_rendered, merge_plates
 
+        cfg = RunConfig(view_set=args.view_set, window=args.window, weighting=args.weighting, spp=args.spp)
         if args.merge:
-            print(f"wrote {merge_plates(10, 64)}")
+            print(f"wrote {merge_plates(cfg)}")
             return
-        main_rendered(args.draws or (4 if args.quick else 50), args.jobs, plates=args.plates, max_seconds=args.max_seconds)
+        main_rendered(args.draws or (4 if args.quick else 50), args.jobs, cfg, plates=args.plates, max_seconds=args.max_seconds)
         return
     n_views, ppr, draws = (6, 90, 6) if args.quick else (10, 180, 50)
     draws = args.draws or draws
