@@ -14,9 +14,18 @@ ndig = 1 and batches of 1000 (below 7.9.4's M = max(J, 10^4), for time; the
 rule tests the precision of the pooled values, which depends on h M, not on
 M; what 10^4 changes is measured by ``--mc-batch-check``).
 
-    .venv/bin/python bench/bench_uncertainty.py [--quick] [--workers 2] [--n-high N] [--n-low N]
+    .venv/bin/python bench/bench_uncertainty.py [--quick] [--workers 2] [--n-high N] [--n-low N] [--out F]
     .venv/bin/python bench/bench_uncertainty.py --prior-check
     .venv/bin/python bench/bench_uncertainty.py --mc-batch-check
+
+Near face-on the posterior is one unrestricted ensemble split by the sign of
+phi1 when the modes are predicted to touch (``joint`` per trial,
+:mod:`uncertainty.joint`). ``posterior_cpu_s`` is the CPU time of one
+:func:`uncertainty.posterior` call (both branches, to convergence) in a
+worker with one BLAS thread: the per-core timing (run it with ``--workers 1``
+on a quiet machine, e.g. ``--n-high 20 --n-low 20 --out
+bench_uncertainty_timing_1core.json``). A range with more than 200 trials
+also reports its first 200 (``first_200``: the trials of a default-size run).
 
 The first (about 35 min with 2 workers on a loaded 2-core machine) writes
 everything, including, per trial, the coverage of the half-mode on the truth's
@@ -60,6 +69,8 @@ from test_uncertainty_synth import K_SYNTH, synthetic_case  # noqa: E402
 PARAMS = ("cx", "cy", "cz", "alpha", "beta", "gamma")
 IDX = [U.POSE_NAMES.index(p) for p in PARAMS]
 SIGMA = 0.2
+#: Ranges run with more trials also report the first FIRST of them (the trials of a default 5-70 deg run).
+FIRST = 200
 
 
 def _z(summary, truth) -> list[float]:
@@ -91,6 +102,7 @@ def trial(seed: int, tilt: float) -> dict:
     out["z_posterior"] = _z(mode.summary, truth)
     out["posterior_wall_s"] = post.seconds
     out["merged"] = post.merged
+    out["joint"] = post.joint  # one unrestricted ensemble, split by sign(phi1) (uncertainty.joint)
     out["scored_mode"] = "merged" if mode.branch == -1 else f"branch {mode.branch}"
     # the half-mode of the truth's side, for the record (what was scored before the modes were merged)
     half = max(post.modes, key=lambda m: float(m.summary.estimate[3:6] @ circle.normal))
@@ -113,7 +125,11 @@ def summarise(rows: list[dict]) -> dict:
         res[method] = dict(zip(PARAMS, np.round(cov, 4).tolist()))
     res["posterior_cpu_s_median"] = float(np.median([r["posterior_cpu_s"] for r in rows]))
     res["posterior_wall_s_median"] = float(np.median([r["posterior_wall_s"] for r in rows]))
+    res["posterior_cpu_s_p90"] = float(np.percentile([r["posterior_cpu_s"] for r in rows], 90))
     res["merged_fraction"] = float(np.mean([r["merged"] for r in rows]))
+    res["joint_fraction"] = float(np.mean([r.get("joint", False) for r in rows]))
+    # binomial standard error of a coverage fraction at the nominal 95 %: what "outside 93-97 %" means at this n
+    res["coverage_se_at_95"] = float(np.sqrt(0.95 * 0.05 / len(rows)))
     res["converged_fraction"] = float(np.mean([r["converged"] for r in rows]))
     res["mc_validated_fraction"] = float(np.mean([r["mc_validated"] for r in rows]))
     return res
@@ -228,6 +244,8 @@ def main() -> None:
     ap.add_argument("--n-high", type=int, default=200, help="trials at 5-70 deg (default 200)")
     ap.add_argument("--n-low", type=int, default=300, help="trials at 1-5 deg (default 300)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (one BLAS thread each)")
+    ap.add_argument("--out", default="bench_uncertainty.json",
+                    help="results file under bench/results/ (e.g. a separate one-core timing run)")
     ap.add_argument("--prior-check", action="store_true",
                     help="only the posterior on the 1-5 deg trials, isotropic vs trial-matched prior "
                          "(adds 'prior_check' to the results file)")
@@ -254,7 +272,7 @@ def main() -> None:
         return
     report, all_rows = {"quick": args.quick, "sigma_px": SIGMA, "n_points": 80, "workers": args.workers,
                         "complete": False}, {}
-    out = ROOT / "bench" / "results" / "bench_uncertainty.json"
+    out = ROOT / "bench" / "results" / Path(args.out).name
     old = json.loads(out.read_text()).get("summary", {}) if out.exists() else {}
     for key in ("mc_batch_check",):  # diagnostics of other runs that stay valid
         if key in old:
@@ -273,6 +291,9 @@ def main() -> None:
             all_rows[name] = rows
             report[name] = summarise(rows)
             report[name]["by_tilt_all_params"] = _table(rows)
+            if len(rows) > FIRST:
+                # the trials of the default-size run (same tilts and seeds: the tilt draws are sequential)
+                report[name][f"first_{FIRST}"] = summarise(rows[:FIRST])
             report["complete"] = len(all_rows) == len(ranges)
             report["wall_s"] = time.time() - t0
             atomic_write_text(out, json.dumps({"summary": report, "trials": all_rows}, indent=1))
@@ -282,9 +303,15 @@ def main() -> None:
         print(f"\n{name}: n = {r['n']}, posterior median {r['posterior_cpu_s_median']:.2f} s CPU "
               f"({r['posterior_wall_s_median']:.2f} s wall) both branches; merged {r['merged_fraction']:.2f}, "
               f"converged {r['converged_fraction']:.2f}, MC validates GUM {r['mc_validated_fraction']:.2f}")
+        print(f"  posterior CPU s p90 {r['posterior_cpu_s_p90']:.2f}; one ensemble (joint) {r['joint_fraction']:.2f}; "
+              f"coverage s.e. at 95 %: {r['coverage_se_at_95']:.3f}")
         print(f"{'method':<26}" + "".join(f"{p:>8}" for p in PARAMS))
         for m in ("posterior", "monte_carlo", "linear", "posterior_half_mode", "posterior_isotropic_prior"):
             print(f"{m:<26}" + "".join(f"{r[m][p]:>8.3f}" for p in PARAMS))
+        if f"first_{FIRST}" in r:
+            f = r[f"first_{FIRST}"]
+            for m in ("posterior", "monte_carlo"):
+                print(f"{m + f' (first {FIRST})':<26}" + "".join(f"{f[m][p]:>8.3f}" for p in PARAMS))
         for b, v in r["by_tilt_all_params"].items():
             print(f"  tilt {b:>6} deg (n={v['n']:>3}, merged {v['merged']:.2f}): post {v['posterior']:.3f}  "
                   f"mc {v['monte_carlo']:.3f}  lin {v['linear']:.3f}  (half-mode {v['posterior_half_mode']:.3f})")

@@ -5,7 +5,9 @@ geometric ellipse fit -> conic -> the two poses of Safaee-Rad et al. 1992):
 
 * :func:`posterior`: Bayesian, emcee ensembles (one per branch) with DE moves,
   run to convergence (:mod:`uncertainty.convergence`); near face-on, where
-  the two modes touch, one merged mode (:mod:`uncertainty.merge`); prior
+  the two modes touch, one merged mode (:mod:`uncertainty.merge`), sampled
+  by one unrestricted ensemble when that is known in advance
+  (:mod:`uncertainty.joint`); prior
   uniform in tilt by default (:mod:`uncertainty.priors`);
 * :func:`linear`: GUM first-order propagation (JCGM 100:2008);
 * :func:`monte_carlo`: GUM Supplement 1 adaptive Monte Carlo (JCGM 101:2008,

@@ -105,33 +105,35 @@ def foot_iterations_for(axis_ratio: float) -> int:
 _FOOT_STEP_TOL = 1e-6
 
 
-def _fix_unconverged_feet(t, x, y, a, b):
-    """Re-solve, by estimate's exact Eberly root finding, the foot points the
-    few Newton steps did not get right: a step still above
-    :data:`_FOOT_STEP_TOL`, a foot in another quadrant than its point (Newton
-    jumped to the far side), or a point inside the ellipse deeper than the
-    smallest radius of curvature b^2/a (past the evolute several feet are
-    stationary and Newton may pick a wrong one). Measured (tests/test_uncertainty_ellipse.py):
-    with 3 steps alone 3 % of the points 3 px off an ellipse of b/a = 0.34
-    (70 deg) landed on the far side (distance error ~50 px); with this check
-    the error is < 1e-9 px at any eccentricity. Near-circles never trigger it,
-    so the posterior's cost is unchanged at moderate tilts."""
+def _unconverged_feet(x, y, a, b, ab, ct, st, fx, fy, d):
+    """Mask of the foot points (at elliptic angle t, ``ct, st = cos t, sin t``,
+    foot ``(fx, fy) = (a ct, b st)``, signed distance ``d``) that the few Newton
+    steps did not get right, to be re-solved by estimate's exact Eberly root
+    finding: a Newton step still above :data:`_FOOT_STEP_TOL` (tested as
+    ``|g| < tol |g'|``, no division), a foot in another quadrant than its
+    point (Newton jumped to the far side), or a point inside the ellipse deeper
+    than the smallest radius of curvature b^2/a (past the evolute several feet
+    are stationary and Newton may pick a wrong one; at a converged foot the
+    offset is along the normal, so "inside deeper than b^2/a" is
+    ``d < -b^2/a``). Measured (tests/test_uncertainty_ellipse.py): with 3
+    steps alone 3 % of the points 3 px off an ellipse of b/a = 0.34 (70 deg)
+    landed on the far side (distance error ~50 px); with this check the error
+    is < 1e-9 px at any eccentricity. Near-circles never trigger it, so the
+    posterior's cost is unchanged at moderate tilts."""
+    g = st * (ab * ct - x * a) + y * b * ct
+    gp = ab * (ct * ct - st * st) - x * fx - y * fy
+    return ~(np.abs(g) < _FOOT_STEP_TOL * np.abs(gp)) | (fx * x < 0) | (fy * y < 0) | (d < -b * b / a)
+
+
+def _foot_distances(t, x, y, a, b):
+    """cos t, sin t, the foot (a cos t, b sin t), the unit outward normal there
+    and the signed distance of (x, y), ellipse-local frame."""
     ct, st = np.cos(t), np.sin(t)
-    ab = a * a - b * b
-    g = ab * st * ct - x * a * st + y * b * ct
-    gp = ab * (ct * ct - st * st) - x * a * ct - y * b * st
-    with np.errstate(divide="ignore", invalid="ignore"):
-        step = np.abs(g / gp)
-    inside_deep = (x / a) ** 2 + (y / b) ** 2 < 1.0
-    inside_deep &= np.hypot(x - a * ct, y - b * st) > b * b / a
-    bad = ~(step < _FOOT_STEP_TOL) | (ct * x < 0) | (st * y < 0) | inside_deep
-    if not np.any(bad):
-        return t
-    ab_full = np.broadcast_arrays(a, b, x)
-    X0, X1 = foot_points_local(x[bad], y[bad], ab_full[0][bad], ab_full[1][bad])
-    t = t.copy()
-    t[bad] = np.arctan2(X1 / ab_full[1][bad], X0 / ab_full[0][bad])
-    return t
+    fx, fy = a * ct, b * st
+    nx, ny = ct / a, st / b
+    norm = np.hypot(nx, ny)
+    nx, ny = nx / norm, ny / norm
+    return ct, st, fx, fy, nx, ny, nx * (x - fx) + ny * (y - fy)
 
 
 def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, iterations: int = FOOT_ITERATIONS):
@@ -140,7 +142,8 @@ def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, ite
 
     With ``with_foot`` also returns the foot points (..., N, 2) and the outward
     unit normals there (..., N, 2), image frame. ``iterations``: Newton steps of
-    the foot-point solve (:func:`foot_iterations_for` picks fewer for near-circles).
+    the foot-point solve (:func:`foot_iterations_for` picks fewer for near-circles);
+    feet they leave unconverged are re-solved exactly (:func:`_unconverged_feet`).
     """
     a, b, c, s = (x[..., None] for x in shape_axes(e))
     dx = points[..., 0] - e[..., 0:1]
@@ -154,13 +157,16 @@ def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, ite
         g = ab * st * ct - x * a * st + y * b * ct
         gp = ab * (ct * ct - st * st) - x * a * ct - y * b * st
         t = t - g / np.where(gp != 0, gp, 1e-300)
-    t = _fix_unconverged_feet(t, x, y, a, b)
-    ct, st = np.cos(t), np.sin(t)
-    fx, fy = a * ct, b * st
-    nx, ny = ct / a, st / b
-    norm = np.hypot(nx, ny)
-    nx, ny = nx / norm, ny / norm
-    d = nx * (x - fx) + ny * (y - fy)
+    # the check and the distance share one cos/sin of the final angle (the check cost ~20 % of a
+    # posterior's log-probability when it recomputed them)
+    ct, st, fx, fy, nx, ny, d = _foot_distances(t, x, y, a, b)
+    bad = _unconverged_feet(x, y, a, b, ab, ct, st, fx, fy, d)
+    if np.any(bad):
+        ab_full = np.broadcast_arrays(a, b, x)
+        X0, X1 = foot_points_local(x[bad], y[bad], ab_full[0][bad], ab_full[1][bad])
+        t = t.copy()
+        t[bad] = np.arctan2(X1 / ab_full[1][bad], X0 / ab_full[0][bad])
+        ct, st, fx, fy, nx, ny, d = _foot_distances(t, x, y, a, b)
     if not with_foot:
         return d
     foot = np.stack([e[..., 0:1] + c * fx - s * fy, e[..., 1:2] + s * fx + c * fy], -1)

@@ -36,6 +36,10 @@ half is active (it removes more than 0.13 % of a Gaussian mode, and more of a
 skewed one) and the half is a piece of a larger mode. At 3 sd and more the
 restriction removes less than the Monte Carlo error of a 95 % interval's end
 and the modes are reported separately.
+
+Where the touch is predicted before sampling, one unrestricted ensemble
+replaces the two halves and the same union is read off it
+(:mod:`uncertainty.joint`); this criterion is then applied to its halves.
 """
 
 from __future__ import annotations

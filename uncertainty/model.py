@@ -42,9 +42,15 @@ class View:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product (W, 3) (np.cross's axis handling costs more than the product here)."""
-    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+    """Row-wise cross product (W, 3) (np.cross's axis handling, and np.column_stack, cost more than
+    the product itself at a few dozen walkers)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def _bases(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,15 +143,16 @@ class PoseModel:
         u, v = _bases(n)
         out = []
         for view in self.views:
-            cv = c + view.offset
-            M = np.stack([rad[:, None] * u, rad[:, None] * v, cv], axis=-1)
-            H = view.K @ M
+            # H = K [r u, r v, c]; Q = H^-T diag(1, 1, -1) H^-1 up to a positive factor (1 / det^2, which
+            # the shape parameters do not see): the rows of adj(H) = det(H) H^-1 are the cross products
+            # of H's columns, three row-wise products instead of a batched inverse and two products
+            h0 = rad[:, None] * (u @ view.K.T)
+            h1 = rad[:, None] * (v @ view.K.T)
+            h2 = (c + view.offset) @ view.K.T
+            r0, r1, r2 = _cross(h1, h2), _cross(h2, h0), _cross(h0, h1)
+            Q = (r0[:, :, None] * r0[:, None, :] + r1[:, :, None] * r1[:, None, :]
+                 - r2[:, :, None] * r2[:, None, :])
             with np.errstate(all="ignore"):
-                try:
-                    Hinv = np.linalg.inv(H)
-                except np.linalg.LinAlgError:
-                    Hinv = np.linalg.pinv(H)
-                Q = np.swapaxes(Hinv, -1, -2) @ np.diag([1.0, 1.0, -1.0]) @ Hinv
                 e, valid = conic_to_shape(Q)
                 e = np.where(valid[:, None], e, np.nan)
                 out.append(distances(view.points, e, iterations=self.foot_iterations))

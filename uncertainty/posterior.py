@@ -10,7 +10,10 @@ meet at the mirror plane and the plane cuts one blob in two: ``merged`` says
 that they touch (a mode's phi1 mean within ``merge_sd`` = 3 posterior sd of
 the plane) and ``merged_mode`` is then their union, the one mode reported
 (:meth:`PosePosterior.nearest`, :attr:`PosePosterior.reported`); why and
-the measured effect on coverage: :mod:`uncertainty.merge`.
+the measured effect on coverage: :mod:`uncertainty.merge`. When the modes
+will touch (decided before sampling from the closed-form phi1 and its
+Laplace sd) one unrestricted ensemble samples both halves instead, and the
+half-modes are its samples split by the sign of phi1: :mod:`uncertainty.joint`.
 
 Mode weights: from one image both branches give exactly the same conic and,
 with the symmetric prior, the same prior density, so their evidence ratio is
@@ -45,7 +48,8 @@ from ._errors import PriorSupportError, SolverError, UncertaintyInputError
 from ._inputs import edge_points, intrinsics, optional_positive, positive
 from .angles import POSE_NAMES, pose_vector
 from .convergence import ConvergenceReport, gelman_rubin, run_until_converged
-from .merge import MERGE_SD, merge_modes, touching
+from .joint import split as split_joint, will_touch
+from .merge import MERGE_SD, MERGED_BRANCH, merge_modes, touching
 from .model import PoseModel, View
 from .priors import PosePrior
 from .summary import PoseSummary, from_samples
@@ -77,7 +81,10 @@ class PosePosterior:
     """The modes (one per branch, each conditional on its branch; or one with a
     second view), whether they touch (``merged``), their union when they do
     (``merged_mode``, :mod:`uncertainty.merge`), the evidence ratio of the
-    modes from the images alone, and the wall-clock seconds of all sampling."""
+    modes from the images alone, the wall-clock seconds of all sampling, and
+    whether the modes were read off one unrestricted ensemble (``joint``,
+    :mod:`uncertainty.joint`: then each half-mode is that ensemble's samples
+    on its side of the mirror plane and shares its chain and convergence report)."""
 
     modes: tuple[Mode, ...]
     merged: bool
@@ -85,6 +92,7 @@ class PosePosterior:
     seconds: float
     prior: PosePrior
     merged_mode: Mode | None = None
+    joint: bool = False
 
     @property
     def weights(self) -> np.ndarray:
@@ -129,21 +137,26 @@ def _laplace_sd(model: PoseModel, theta0: np.ndarray, sigma: float) -> np.ndarra
 
 
 def _start_ball(model: PoseModel, theta0: np.ndarray, sd: np.ndarray, n_walkers: int, rng) -> np.ndarray:
-    if not np.isfinite(model(theta0[None])[0]):
-        raise PriorSupportError(
-            f"the closed-form start {dict(zip(model.names, np.round(theta0, 6).tolist()))} lies outside the prior "
-            f"{model.prior} (or gives no ellipse)")
+    """Walkers (n_walkers, D) in small balls (BALL_FRACTION x the Laplace sd) around
+    ``theta0`` (D,), or around each row of ``theta0`` (k, D) in turn (the joint
+    face-on ensemble starts on both branches, :mod:`uncertainty.joint`)."""
+    centres = np.atleast_2d(theta0)
+    for c in centres:
+        if not np.isfinite(model(c[None])[0]):
+            raise PriorSupportError(
+                f"the closed-form start {dict(zip(model.names, np.round(c, 6).tolist()))} lies outside the prior "
+                f"{model.prior} (or gives no ellipse)")
+    which = np.arange(n_walkers) % len(centres)
     out = np.empty((n_walkers, model.ndim))
-    filled = 0
+    todo = np.arange(n_walkers)
     for _ in range(100):
-        trial = theta0 + BALL_FRACTION * sd * rng.standard_normal((n_walkers, model.ndim))
+        trial = centres[which[todo]] + BALL_FRACTION * sd * rng.standard_normal((len(todo), model.ndim))
         if model.half:
             trial[:, 0] = model.half * np.abs(trial[:, 0])
-        ok = trial[np.isfinite(model(trial))]
-        take = ok[: n_walkers - filled]
-        out[filled:filled + len(take)] = take
-        filled += len(take)
-        if filled == n_walkers:
+        ok = np.isfinite(model(trial))
+        out[todo[ok]] = trial[ok]
+        todo = todo[~ok]
+        if len(todo) == 0:
             return out
     raise PriorSupportError("could not place the start ball inside the prior's support")
 
@@ -165,7 +178,7 @@ def _sample_mode(model: PoseModel, theta0, sigma0, branch, weight, rng, opts) ->
     import emcee
 
     t0 = time.perf_counter()
-    sd = _laplace_sd(model, theta0, sigma0)
+    sd = _laplace_sd(model, np.atleast_2d(theta0)[0], sigma0)
     if model.sigma is None:
         sd = np.concatenate([sd[:5], [1.0 / np.sqrt(2 * model._n_points)], sd[6:]]) if len(sd) > 5 else sd
     runs, reports = [], []
@@ -205,9 +218,10 @@ def _sample_mode(model: PoseModel, theta0, sigma0, branch, weight, rng, opts) ->
                                rep.thin, tau, float(np.mean([r.acceptance_fraction for r in reports])),
                                rep.acceptance_range, np.sum([r.ess for r in reports], axis=0), rep.factor,
                                rep.tau_rtol, rhat, "; ".join(r.message for r in reports))
-    n0, c0, r0, _ = model.unpack(theta0[None])
-    return Mode(branch, weight, summary, samples, runs[0], model.names, pose_vector(c0, n0)[0], report,
-                time.perf_counter() - t0)
+    n0, c0, _, _ = model.unpack(np.atleast_2d(theta0))
+    n0 = n0.mean(axis=0)  # several starts (the joint face-on run): the pose between them
+    start = pose_vector(c0.mean(axis=0), n0 / np.linalg.norm(n0))
+    return Mode(branch, weight, summary, samples, runs[0], model.names, start, report, time.perf_counter() - t0)
 
 
 def _weights(normals: np.ndarray, weights, reference_normal, reference_sd_deg) -> np.ndarray:
@@ -234,7 +248,7 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
               reference_sd_deg: float | None = None, n_walkers: int = 32, chunk: int = 100,
               max_steps: int = 20_000, factor: float = 50.0, tau_rtol: float = 0.1, n_runs: int = 1,
               moves: str = "de", interval: str = "symmetric", merge_sd: float = MERGE_SD,
-              seed=None) -> PosePosterior:
+              joint: bool | None = None, seed=None) -> PosePosterior:
     """emcee posterior of a circle's pose from its undistorted edge points.
 
     Parameters
@@ -265,6 +279,12 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
         The modes touch, and are reported merged, when a mode's phi1 mean is
         within this many posterior sd of the mirror plane (:mod:`uncertainty.merge`);
         0 never merges.
+    joint : bool, optional
+        Near face-on, sample both halves with one unrestricted ensemble and
+        split it by the sign of phi1 (:mod:`uncertainty.joint`). None (default):
+        when the a-priori rule :func:`uncertainty.joint.will_touch` says the
+        modes will touch; False: always two half-space ensembles; True: try the
+        joint ensemble first (two ensembles after all when its halves do not touch).
     seed : int or numpy Generator, optional
 
     Returns
@@ -298,6 +318,8 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
         raise UncertaintyInputError(f"merge_sd must be a number >= 0, got {merge_sd!r}") from exc
     if not (np.isfinite(merge_sd) and merge_sd >= 0):
         raise UncertaintyInputError(f"merge_sd must be a finite number >= 0, got {merge_sd!r}")
+    if joint is not None and not isinstance(joint, (bool, np.bool_)):
+        raise UncertaintyInputError(f"joint must be None, True or False, got {joint!r}")
     if n_walkers < 8 or n_runs < 1:
         raise UncertaintyInputError(f"need n_walkers >= 8 and n_runs >= 1, got {n_walkers}, {n_runs}")
     if radius is None and second_view is None:
@@ -321,12 +343,23 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
         centers, normals = poses.centers[0], poses.normals[0]
         frame = _cone_frame(e, K, normals[0])
         w = _weights(normals, weights, reference_normal, reference_sd_deg)
-        modes = []
-        for b, half in ((0, 1), (1, -1)):
-            model = PoseModel(views, frame, prior, radius=radius, sigma=sigma, half=half, foot_iterations=foot)
-            theta0 = model.pack(normals[b], centers[b], sigma=sigma0)[0]
-            theta0[0] = half * max(abs(theta0[0]), 1e-9)
-            modes.append(_sample_mode(model, theta0, sigma0, b, float(w[b]), rng, opts))
+        models = [PoseModel(views, frame, prior, radius=radius, sigma=sigma, half=h, foot_iterations=foot)
+                  for h in (1, -1, 0)]
+        thetas = [models[b].pack(normals[b], centers[b], sigma=sigma0)[0] for b in (0, 1)]
+        for th, half in zip(thetas, (1, -1)):
+            th[0] = half * max(abs(th[0]), 1e-9)
+        if joint is None:
+            joint = will_touch(thetas[0][0], _laplace_sd(models[2], thetas[0], sigma0)[0], merge_sd)
+        if joint:
+            # near face-on: one ensemble over both halves, started on both branches (uncertainty.joint)
+            whole = _sample_mode(models[2], np.stack(thetas), sigma0, MERGED_BRANCH, 1.0, rng, opts)
+            phi1 = models[2].angles_of(whole.samples[:, 3:6])[:, 0]
+            starts = [models[b].unpack(thetas[b][None]) for b in (0, 1)]
+            starts = np.stack([pose_vector(c[0], n[0]) for n, c, _, _ in starts])
+            halves, union = split_joint(whole, phi1, w, starts, rng, merge_sd=merge_sd, interval=interval)
+            if union is not None:
+                return PosePosterior(halves, True, 1.0, time.perf_counter() - t0, prior, union, joint=True)
+        modes = [_sample_mode(models[b], thetas[b], sigma0, b, float(w[b]), rng, opts) for b in (0, 1)]
         merged = touching(modes, merge_sd)
         union = merge_modes(modes, w, rng, interval=interval) if merged else None
         return PosePosterior(tuple(modes), merged, 1.0, time.perf_counter() - t0, prior, union)
