@@ -73,20 +73,30 @@ class BundleProblem:
     #: Generalised least squares for the holes' common-mode noise
     #: (:mod:`calib.whiten`); None: ordinary weighted least squares.
     whitening: CommonModeWhitening | None = None
+    #: Estimate the plate's thickness too (one more unknown, after the
+    #: camera's; ``thickness_mm`` is then its start value). Only points on
+    #: back-rim arcs carry it.
+    estimate_thickness: bool = False
 
     @property
     def n_camera(self) -> int:
-        return self.model.n_camera
+        """Unknowns before the poses: the camera's, then the thickness if estimated."""
+        return self.model.n_camera + int(self.estimate_thickness)
 
     @property
     def n_params(self) -> int:
         return self.n_camera + 6 * self.data.n_groups
 
     def pack(self, K, dist, rvecs, tvecs) -> np.ndarray:
-        return np.concatenate([self.model.pack(K, dist), np.column_stack([rvecs, tvecs]).ravel()])
+        thickness = [self.thickness_mm] if self.estimate_thickness else []
+        return np.concatenate([self.model.pack(K, dist), thickness, np.column_stack([rvecs, tvecs]).ravel()])
+
+    def thickness(self, x: np.ndarray) -> float:
+        """The plate thickness (mm) at ``x``."""
+        return float(x[self.model.n_camera]) if self.estimate_thickness else self.thickness_mm
 
     def unpack(self, x: np.ndarray):
-        K, dist = self.model.unpack(x[: self.n_camera])
+        K, dist = self.model.unpack(x[: self.model.n_camera])
         poses = x[self.n_camera :].reshape(-1, 6)
         return K, dist, poses[:, :3], poses[:, 3:]
 
@@ -99,7 +109,8 @@ class BundleProblem:
         N = R[:, :, 2]
         r = self.data.plate.hole_radius_mm
         Qf = estimate.project_circles(C, N, r, K)
-        Qb = estimate.project_circles(C - self.thickness_mm * N, N, r, K) if self.thickness_mm > 0 else None
+        T = self.thickness(x)
+        Qb = estimate.project_circles(C - T * N, N, r, K) if (T > 0 or self.estimate_thickness) else None
         return Qf, Qb
 
     def signed_distances_px(self, x: np.ndarray) -> np.ndarray:
@@ -173,7 +184,7 @@ class BundleProblem:
         :data:`DIST_STEP_PX` pixels: ``h = DIST_STEP_PX / (f r_max^p)`` with
         ``p`` the power of r of the term (k1: 3, k2: 5, k3: 7, p1, p2: 2).
         """
-        K, _ = self.model.unpack(x[: self.n_camera])
+        K, _ = self.model.unpack(x[: self.model.n_camera])
         xy = np.linalg.solve(K, np.column_stack([self.data.points, np.ones(len(self.data.points))]).T)[:2].T
         r_max = max(float(np.max(np.hypot(xy[:, 0], xy[:, 1]))), 1e-3)
         f = max(abs(K[0, 0]), abs(K[1, 1]))

@@ -93,6 +93,7 @@ def calibrate_from_edges(
     thickness_mm: float | None = None,
     max_nfev: int = 100,
     weighting: str = "gls",
+    estimate_thickness: bool = False,
 ) -> Calibration:
     """Calibrate from the edge points of identified holes.
 
@@ -110,6 +111,11 @@ def calibrate_from_edges(
         (:mod:`calib.whiten`); ``"ols"``: ordinary weighted least squares,
         the common modes only in the covariance. Views without common-mode
         gains give the same result either way.
+    estimate_thickness : also estimate the plate's thickness (mm; start value
+        ``thickness_mm``, which must then be > 0) in the conic bundle, from the
+        points on back-rim arcs: ``info["thickness_mm"]`` and
+        ``std["thickness_mm"]``. Views with front-rim arcs only do not
+        determine it (:class:`DegenerateViewsError`, no point depends on it).
 
     Returns
     -------
@@ -137,6 +143,8 @@ def calibrate_from_edges(
         raise InvalidCalibInputError(f"thickness_mm must be >= 0, got {T}")
     if weighting not in WEIGHTINGS:
         raise InvalidCalibInputError(f"unknown weighting {weighting!r}; known: {WEIGHTINGS}")
+    if estimate_thickness and (method != "conics" or not T > 0):
+        raise InvalidCalibInputError("estimate_thickness needs method 'conics' and a start value thickness_mm > 0")
     data = flatten_views(views, plate)
     init = initial_calibration(data, cam)
     if method == "opencv":
@@ -145,14 +153,14 @@ def calibrate_from_edges(
         return _from_initial(data, cam, init, "opencv")
     if method == "centres":
         return _from_initial(data, cam, refine_centres(data, cam, T), "centres")
-    return _bundle(data, cam, init, T, max_nfev, weighting)
+    return _bundle(data, cam, init, T, max_nfev, weighting, estimate_thickness)
 
 
 def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: float, max_nfev: int,
-            weighting: str = "gls") -> Calibration:
-    problem = BundleProblem(data, cam, T, common_mode_whitening(data) if weighting == "gls" else None)
+            weighting: str = "gls", estimate_thickness: bool = False) -> Calibration:
+    problem = BundleProblem(data, cam, T, common_mode_whitening(data) if weighting == "gls" else None, estimate_thickness)
     result = refine(problem, problem.pack(init.K, init.dist, init.rvecs, init.tvecs), max_nfev=max_nfev)
-    names = list(cam.camera_names) + _pose_names(data.n_groups)
+    names = list(cam.camera_names) + (["thickness_mm"] if estimate_thickness else []) + _pose_names(data.n_groups)
     cov, s2 = parameter_covariance(result.jacobian, result.residuals, names, data, problem.whitening)
     K, dist, rv, tv = problem.unpack(result.x)
     vr, vt = _view_poses(data, rv, tv)
@@ -173,7 +181,8 @@ def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: f
         view_groups=data.view_group.tolist(),
         residual_sigma_px=float(np.sqrt(s2)),
         info={
-            "thickness_mm": T,
+            "thickness_mm": problem.thickness(result.x),
+            "thickness_estimated": estimate_thickness,
             "n_points": int(len(d_px)),
             "nfev": result.nfev,
             "solver": result.message,

@@ -277,7 +277,13 @@ def calibrate_detected(
         raise InvalidCalibInputError(f"{len(views)} first views for {len(dets)} detected images")
     cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, **kw)
     history = [_pass_summary(cal)]
+    if kw.get("estimate_thickness") and arcs != "both":
+        # Front-rim arcs alone do not see the thickness: the rim passes hold
+        # the first calibration's estimate (from the whole apertures).
+        T = float(cal.info["thickness_mm"])
+        kw = dict(kw, estimate_thickness=False)
     for _ in range(n_pass):
+        T = float(cal.info["thickness_mm"])
         views = []
         for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs):
             labels = list(d.blobs)

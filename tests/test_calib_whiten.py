@@ -11,7 +11,7 @@ from calib.synthetic import synthetic_set
 from calib.views import flatten_views
 from calib.whiten import common_mode_whitening
 
-PLATE = calib.Plate()
+PLATE = calib.Plate()  # the paper's plate, 6 mm thick
 PARAMS = ("fx", "fy", "cx", "cy")
 
 
@@ -101,3 +101,24 @@ def test_gls_removes_the_common_mode_error_and_reports_it(exact_set):
 def test_unknown_weighting_is_a_typed_error(exact_set):
     with pytest.raises(calib.CalibError, match="weighting"):
         calib.calibrate(exact_set.views, PLATE, weighting="irls")
+
+
+# --------------------------------------------------------------------------- thickness as an unknown
+def test_thickness_is_estimated_from_exact_apertures():
+    """A 6 mm plate's exact apertures (both rims' arcs), 0.02 px noise, the
+    bundle started at 5 mm: the thickness comes back within 4 sigma of 6 mm,
+    sigma below 0.1 mm, and fx within 4 sigma of the truth."""
+    plate = calib.Plate(thickness_mm=6.0)
+    ss = synthetic_set(4, 6, plate, sigma_px=0.02, points_per_rim=60)
+    cal = calib.calibrate(ss.views, plate, thickness_mm=5.0, estimate_thickness=True)
+    s = cal.std["thickness_mm"]
+    assert cal.info["thickness_estimated"] and s < 0.1
+    assert abs(cal.info["thickness_mm"] - 6.0) < 4 * s
+    assert abs(cal.fx - ss.camera.K[0, 0]) < 4 * cal.std["fx"]
+
+
+def test_thickness_estimate_needs_a_start_value():
+    thin = calib.Plate(thickness_mm=0.0)
+    ss = synthetic_set(5, 5, thin, sigma_px=0.02, points_per_rim=40)
+    with pytest.raises(calib.CalibError, match="thickness_mm > 0"):
+        calib.calibrate(ss.views, thin, estimate_thickness=True)
