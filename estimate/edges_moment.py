@@ -45,6 +45,10 @@ circle for the blur's own (second-order) term.
 On a thick plate's back-rim arc, with ``rims`` and ``local_outside``, the
 window holds the lit wall of the hole too: :mod:`estimate.edges_wall`.
 
+``window="band"`` or ``"matched"`` keeps (or weights) only the pixels the
+boundary crosses, with the same model pixel by pixel: about a half or a
+third of the square's noise (:mod:`estimate.edges_band`).
+
 Noise: the window sum's variance is ``A_in s_in^2 + (N - A_in) s_out^2``; it
 maps to the edge through ``dA/dd`` (the arc's length in the window). Windows
 one pixel apart share most of their pixels: neighbouring points' errors are
@@ -55,6 +59,8 @@ the points as independent must inflate its variances by this factor).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -140,7 +146,45 @@ def _shape_corrections(centres, geo, rho, h, conic, rims, labels):
     return out
 
 
-def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None):
+class _Solution(NamedTuple):
+    """One pass's windows (M of them): centres (M, 2), local geometry, edge
+    offsets d along the normals, the accepted ones, their noise sd (px), the
+    common-level gains (M, 3) and level sds (3,), and the windows on the wall
+    model."""
+
+    centres: np.ndarray
+    geo: object
+    d: np.ndarray
+    ok: np.ndarray
+    sigma: np.ndarray
+    gains: np.ndarray
+    level_sigmas: np.ndarray
+    on_wall: np.ndarray
+
+
+def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None, window="square", band_px=None):
+    """One pass of the detector: square windows, or the band windows of
+    :mod:`estimate.edges_band` (half-width ``band_px``, None: its default)."""
+    if window == "square":
+        sol = _square_solution(img, conic, levels, h, circular, blur, local_outside, rims)
+    else:
+        from .edges_band import band_solution  # it builds on this module's helpers
+
+        sol = band_solution(img, conic, levels, h, circular, blur, local_outside, rims, band_px, window == "matched")
+    xy = sol.centres + sol.d[:, None] * sol.geo.normals
+    ok = sol.ok
+    arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
+    per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(sol.centres) / arc
+    return EdgePoints(
+        xy[ok], sol.geo.normals[ok], sol.sigma[ok], "moment",
+        (levels.inside, levels.outside), np.zeros(int(ok.sum())), int((~ok).sum()),
+        points_per_independent=float(max(per_independent, 1.0)),
+        common_gain_px=sol.gains[ok], common_sigma=sol.level_sigmas,
+    )
+
+
+def _square_solution(img, conic, levels, h, circular, blur, local_outside=False, rims=None) -> _Solution:
+    """One pass with the square windows (the module docstring's model)."""
     centres, geo, labels = _geometry(img, conic, h, rims)
     rho = geo.radius if circular else np.full(len(centres), STRAIGHT_RADIUS_PX)
     rho = np.minimum(rho, STRAIGHT_RADIUS_PX)
@@ -186,15 +230,7 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
     # Dropped windows (no contrast) are excluded by ok; the floor keeps the division finite.
     sigma = np.sqrt(var) / (np.maximum(np.abs(contrast), np.finfo(float).tiny) * np.maximum(slope, 1e-9))
     gains, level_sigmas = _common_gains(target, contrast, slope, n_pix, n_out, wall, levels)
-    xy = centres + d[:, None] * geo.normals
-    arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
-    per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(centres) / arc
-    return EdgePoints(
-        xy[ok], geo.normals[ok], sigma[ok], "moment",
-        (levels.inside, levels.outside), np.zeros(int(ok.sum())), int((~ok).sum()),
-        points_per_independent=float(max(per_independent, 1.0)),
-        common_gain_px=gains[ok], common_sigma=level_sigmas,
-    )
+    return _Solution(centres, geo, d, ok, sigma, gains, level_sigmas, on_wall)
 
 
 def _common_gains(target, contrast, slope, n_pix, n_out, wall, levels):
@@ -249,6 +285,8 @@ def moment_edges(
     passes: int = 3,
     local_outside: bool = False,
     rims: RimPair | None = None,
+    window: str = "square",
+    band_px: float | None = None,
 ) -> EdgePoints:
     """Moment-preserving (area) subpixel edges with a circular-arc boundary.
 
@@ -290,6 +328,22 @@ def moment_edges(
         normal and curvature from the rim each lies on, instead of from an
         ellipse fitted to the whole (non-elliptic) aperture. ``boundary``
         still gives the grey levels.
+    window : {"square", "band", "matched"}
+        Each point's window (:mod:`estimate.edges_band`): all
+        (2 half_width + 1)^2 pixels of its square (``"square"``); only those
+        whose centres lie within ``band_px`` of the coarse boundary
+        (``"band"``: about half the noise per point, a quarter of the
+        common-level gains); or those pixels weighted by their coverage's
+        slope (``"matched"``: about a third of the noise, needs
+        ``blur_px=0``). The back-rim windows on the lit-wall model keep the
+        square.
+    band_px : float, optional
+        ``"band"``: its half-width (px); by default, per window, the
+        distance within which a pixel's centre can have the boundary cross
+        it (0.5 to 0.71 px with the normal's direction), plus
+        :data:`estimate.edges_band.BAND_MARGIN_PX` and 3 blur_px.
+        ``"matched"``: the coarse boundary's uncertainty (px) its weights
+        are averaged over (default ``BAND_MARGIN_PX``).
 
     Returns
     -------
@@ -309,18 +363,21 @@ def moment_edges(
     blur = float(blur_px)
     if not np.isfinite(blur) or blur < 0:
         raise InvalidInputError(f"blur_px must be finite and >= 0, got {blur_px}")
+    from .edges_band import band_half_width  # it builds on this module's helpers
+
+    band = band_half_width(window, band_px, blur)
     conic = coarse_conic(boundary)
     levels = blob_levels(img, conic, inner_px=h + 1.5, outer_px=h + 6.0)
     if rims is not None:
         if not isinstance(rims, RimPair):
             raise InvalidInputError(f"rims must be an estimate.edges.RimPair, got {type(rims).__name__}")
         return check_count(_one_pass(img, conic, _rim_levels(img, levels, rims, h), h, circular, blur,
-                                     local_outside, rims))
-    points = _one_pass(img, conic, levels, h, circular, blur)
+                                     local_outside, rims, window, band))
+    points = _one_pass(img, conic, levels, h, circular, blur, window=window, band_px=band)
     for _ in range(max(int(passes), 1) - 1):
         conic = fit_coarse_ellipse(check_count(points).xy)
         # The local level needs the boundary within ~0.3 px: from the second pass on.
-        points = _one_pass(img, conic, levels, h, circular, blur, local_outside)
+        points = _one_pass(img, conic, levels, h, circular, blur, local_outside, window=window, band_px=band)
     return check_count(points)
 
 

@@ -13,7 +13,10 @@ a boundary (:mod:`estimate.edges_moment`).
   curvature changes within a window (the ends of the major axis of a steep
   ellipse: at 60 deg tilt the radius of curvature there is ~10 px against a
   window half-diagonal of 6.4 px) the circle model is off by a few 0.01 px;
-* :func:`solve_offsets`: the root (Illinois) for the edge offset along the normal.
+* :func:`solve_offsets`: the root (Illinois) for the edge offset along the
+  normal (:func:`solve_bracketed` for any monotone window model);
+* :func:`pixel_disc_area`: one pixel's coverage by a disc (exact, or blurred),
+  the band windows' model (:mod:`estimate.edges_band`).
 
 Window coordinates are pixels relative to the window's centre pixel
 ``(u, v)`` (``shared/CONVENTIONS.md``); the window of half-width h covers
@@ -114,14 +117,41 @@ def model_area_blurred(d, normals, rho, h, s):
     by a Gaussian of sd s: the integral of (G_s * 1_W) over the disc, by
     64-point Gauss-Legendre over u of the closed-form integral over v."""
     o = (d - rho)[:, None] * normals
-    e = h + 0.5
+    return box_disc_blurred(o, rho, h + 0.5, s)
+
+
+def box_disc_blurred(o, rho, e, s, nodes=(_GL_X, _GL_W)):
+    """Integral over the disc (centre ``o`` (N, 2) relative to the box's
+    centre, radius ``rho`` (N,)) of the box [-e, e]^2 blurred by a Gaussian
+    of sd s: Gauss-Legendre (``nodes``) over u of the closed form over v."""
+    gx, gw = nodes
     a = np.maximum(o[:, 0] - rho, -e - 6 * s)[:, None]
     b = np.minimum(o[:, 0] + rho, e + 6 * s)[:, None]
-    x = 0.5 * (b - a) * _GL_X + 0.5 * (a + b)  # (N, 64)
+    x = 0.5 * (b - a) * gx + 0.5 * (a + b)  # (N, nodes)
     half = np.sqrt(np.maximum(rho[:, None] ** 2 - (x - o[:, :1]) ** 2, 0.0))
     inner = _blurred_box_integral(o[:, 1:2] - half, o[:, 1:2] + half, e, s)
     bx = special.ndtr((e - x) / s) - special.ndtr((-e - x) / s)
-    return 0.5 * (b - a)[:, 0] * np.sum(_GL_W * bx * inner, axis=1)
+    return 0.5 * (b - a)[:, 0] * np.sum(gw * bx * inner, axis=1)
+
+
+#: Gauss-Legendre nodes of one pixel's blurred coverage (a span of 1 + 12 s
+#: px, against the window's 2 h + 1 + 12 s for the window model's 64).
+_GL_PIXEL = np.polynomial.legendre.leggauss(32)
+
+
+def pixel_disc_area(o: np.ndarray, rho: np.ndarray, blur: float = 0.0) -> np.ndarray:
+    """Coverage of unit pixels by discs: the area of [-1/2, 1/2]^2 inside the
+    disc of radius ``rho`` centred at ``o`` (..., 2) (both relative to the
+    pixel's centre, px), exact (:func:`rect_disc_area`), or with ``blur`` > 0
+    the expected value of the pixel when the disc's indicator is blurred by a
+    Gaussian of that sd before the area sampling (:func:`box_disc_blurred`
+    with 32 nodes)."""
+    o = np.asarray(o, dtype=np.float64)
+    rho = np.broadcast_to(np.asarray(rho, dtype=np.float64), o.shape[:-1])
+    if blur == 0:
+        return rect_disc_area(-0.5 - o[..., 0], 0.5 - o[..., 0], -0.5 - o[..., 1], 0.5 - o[..., 1], rho)
+    flat = box_disc_blurred(o.reshape(-1, 2), rho.reshape(-1), 0.5, blur, _GL_PIXEL)
+    return flat.reshape(o.shape[:-1])
 
 
 def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
@@ -144,9 +174,16 @@ def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: i
             return model_area(d, normals[i], rho[i], h) - target[i]
         return model_area_blurred(d, normals[i], rho[i], h, blur) - target[i]
 
-    every = np.arange(len(target))
     lo = np.full(len(target), -(h + 1.0) * np.sqrt(2))
-    hi = -lo
+    return solve_bracketed(residual, lo, -lo)
+
+
+def solve_bracketed(residual, lo: np.ndarray, hi: np.ndarray):
+    """Roots of ``residual(d, i)`` (non-decreasing in d, for the windows of
+    index array i) on the brackets [lo, hi] (Illinois, :func:`_illinois`);
+    returns them and a mask of the windows whose residual changes sign on
+    their bracket (elsewhere the bracket's middle)."""
+    every = np.arange(len(lo))
     f_lo, f_hi = residual(lo, every), residual(hi, every)
     ok = (f_lo < 0) & (f_hi > 0)
     return _illinois(residual, lo, hi, f_lo, f_hi, ok), ok
