@@ -83,6 +83,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._errors import InvalidInputError
+from ._validate import positive_scalar
 from .edges_moment import (
     LOCAL_CLEARANCE_PX,
     MIN_LOCAL_PIXELS,
@@ -132,13 +133,7 @@ def band_half_width(window: str, band_px, blur: float) -> float | None:
             "use window='band' or 'square'")
     if band_px is None:
         return None
-    try:
-        band = float(band_px)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"band_px must be a number of pixels, got {band_px!r}") from exc
-    if not np.isfinite(band) or band <= 0:
-        raise InvalidInputError(f"band_px must be finite and > 0, got {band_px}")
-    return band
+    return positive_scalar(band_px, "band_px")
 
 
 class BandLayout(NamedTuple):
