@@ -108,11 +108,14 @@ def draw_sensor(sensor, draw: int):
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
     """What a rendered run measures: the view set (``_calib_render_set.VIEW_SETS``),
-    the edge window of our detector (``"square"`` or ``"band"``), our
+    the edge window of our detector (``"square"``, ``"band"`` or ``"matched"``), our
     bundle's weighting (``calib.calibrate_from_edges``), views, spp."""
 
     view_set: str = "azimuth"
-    window: str = "square"
+    #: The moment detector's window: "matched" weighs each pixel by how much
+    #: its coverage moves with the edge (estimate/edges_band.py): 3.1x less
+    #: noise per point than the square window on these frames.
+    window: str = "matched"
     weighting: str = "gls"
     n_views: int = 10
     #: 256, not 64: the renderer's sampling noise is frozen into the cached
@@ -256,7 +259,7 @@ def _plate_result(T: float, cfg: RunConfig, draws: list[dict], seconds: float, s
 
 def plate_path(T: float, cfg: RunConfig) -> Path:
     """Per-plate results (written after every draw, so a stopped run keeps its draws)."""
-    tag = "" if (cfg.window, cfg.weighting, cfg.spp) == ("square", "gls", 256) else f"_{cfg.window}_{cfg.weighting}_{cfg.spp}spp"
+    tag = "" if (cfg.window, cfg.weighting, cfg.spp) == ("matched", "gls", 256) else f"_{cfg.window}_{cfg.weighting}_{cfg.spp}spp"
     return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}_{cfg.view_set}{tag}.json"
 
 

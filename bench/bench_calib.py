@@ -24,7 +24,7 @@ bench/results/bench_calib_rendered.json.
 
 Usage: ``python bench/bench_calib.py [--quick]`` or
 ``python bench/bench_calib.py --rendered [--draws 50] [--jobs 1] [--plates 0 6]
-[--view-set azimuth|axis] [--window square|band] [--weighting gls|ols] [--spp 256]
+[--view-set azimuth|axis] [--window square|band|matched] [--weighting gls|ols] [--spp 256]
 [--max-seconds S] [--merge]``; a stopped rendered run resumes from its
 stored draws when run again with the same options and code.
 """
@@ -120,7 +120,8 @@ def main() -> None:
     ap.add_argument("--merge", action="store_true", help="rendered mode: only merge the per-plate result files")
     ap.add_argument("--view-set", choices=("azimuth", "axis"), default="azimuth",
                     help="rendered mode: tilt axes every way (default) or within 15 deg of the camera's x axis")
-    ap.add_argument("--window", choices=("square", "band"), default="square", help="rendered mode: our edge detector's window")
+    ap.add_argument("--window", choices=("square", "band", "matched"), default="matched",
+                    help="rendered mode: our moment detector's window (estimate.moment_edges)")
     ap.add_argument("--weighting", choices=("gls", "ols"), default="gls", help="rendered mode: our bundle's weighting")
     ap.add_argument("--spp", type=int, default=256, help="rendered mode: samples per pixel of the (cached) renders")
     args = ap.parse_args()
