@@ -157,12 +157,16 @@ def cached_radiance(scene: render.Scene, spp: int, seed: int, variant: str = ren
 
 
 def rendered_set(thickness_mm: float, n_views: int = 10, spp: int = 64, seed: int = 5,
-                 view_set: str = "azimuth") -> list[RenderedView]:
-    """The rendered views of one plate (see the module docstring)."""
+                 view_set: str = "azimuth", render_seed: int | None = None) -> list[RenderedView]:
+    """The rendered views of one plate (see the module docstring): poses from
+    ``seed``; view i rendered with the sampler seed ``render_seed + i``
+    (default ``100 seed``), so that the same poses can be rendered again with
+    other sampling noise."""
+    base = 100 * seed if render_seed is None else int(render_seed)
     views = []
     for i, (scene, tilt, d) in enumerate(draw_scenes(thickness_mm, n_views, seed, view_set)):
         T = scene.plate_to_camera
-        views.append(RenderedView(scene, cached_radiance(scene, spp, seed * 100 + i), T.R, T.t, tilt, d))
+        views.append(RenderedView(scene, cached_radiance(scene, spp, base + i), T.R, T.t, tilt, d))
     return views
 
 

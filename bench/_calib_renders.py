@@ -123,6 +123,10 @@ class RunConfig:
     #: method. Measured on a thin-plate view: 0.0019 px per hole centre at
     #: 64 spp, about the sensor noise's effect on an efficient detector.
     spp: int = 256
+    #: The renders' sampler seed (None: ``_calib_render_set``'s default): the
+    #: sampling noise is frozen into a set, so another seed tests whether a
+    #: bias is the renderer's noise or the method's.
+    render_seed: int | None = None
 
     @property
     def edge_options(self) -> dict:
@@ -144,7 +148,7 @@ def one_draw(args) -> dict:
     from calib.images import calibrate_detected, detect_views, edge_view
 
     thickness_mm, draw, cfg = args
-    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set)
+    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
     plate = calib.Plate(thickness_mm=thickness_mm)
     images = [render.apply_sensor(v.radiance, draw_sensor(v.scene.sensor, draw), DRAW_SEED0 + 100 * draw + i)
               for i, v in enumerate(views)]
@@ -170,7 +174,7 @@ def one_draw(args) -> dict:
 def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, cfg: RunConfig) -> dict:
     """The synthetic-edge mode on the rendered set's camera and poses: exact
     apertures, Gaussian noise of the rendered edges' sigma, ~as many points."""
-    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set)
+    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
     s = views[0].scene
     cam = SyntheticCamera(s.camera.K, np.asarray(s.camera.distortion), (s.camera.width, s.camera.height))
     plate = calib.Plate(thickness_mm=thickness_mm)
@@ -241,7 +245,7 @@ def floors(summ: dict) -> dict:
 
 
 def _plate_result(T: float, cfg: RunConfig, draws: list[dict], seconds: float, synth: dict | None) -> dict:
-    views = rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set)
+    views = rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
     summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
     return {
         "thickness_mm": T,
@@ -260,6 +264,7 @@ def _plate_result(T: float, cfg: RunConfig, draws: list[dict], seconds: float, s
 def plate_path(T: float, cfg: RunConfig) -> Path:
     """Per-plate results (written after every draw, so a stopped run keeps its draws)."""
     tag = "" if (cfg.window, cfg.weighting, cfg.spp) == ("matched", "gls", 256) else f"_{cfg.window}_{cfg.weighting}_{cfg.spp}spp"
+    tag += "" if cfg.render_seed is None else f"_render{cfg.render_seed}"
     return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}_{cfg.view_set}{tag}.json"
 
 
@@ -280,7 +285,7 @@ def run_rendered_plate(T: float, n_draws: int, jobs: int, cfg: RunConfig, max_se
 
     from experiments.store import atomic_write_text
 
-    rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set)  # renders (once) before the workers start
+    rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)  # renders (once) before the workers start
     t0 = time.perf_counter()
     draws: list[dict] = _stored_draws(T, cfg)[:n_draws]
     if draws:

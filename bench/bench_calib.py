@@ -24,7 +24,7 @@ bench/results/bench_calib_rendered.json.
 
 Usage: ``python bench/bench_calib.py [--quick]`` or
 ``python bench/bench_calib.py --rendered [--draws 50] [--jobs 1] [--plates 0 6]
-[--view-set azimuth|axis] [--window square|band|matched] [--weighting gls|ols] [--spp 256]
+[--view-set azimuth|axis] [--window square|band|matched] [--weighting gls|ols] [--spp 256] [--render-seed N]
 [--max-seconds S] [--merge]``; a stopped rendered run resumes from its
 stored draws when run again with the same options and code.
 """
@@ -124,11 +124,12 @@ def main() -> None:
                     help="rendered mode: our moment detector's window (estimate.moment_edges)")
     ap.add_argument("--weighting", choices=("gls", "ols"), default="gls", help="rendered mode: our bundle's weighting")
     ap.add_argument("--spp", type=int, default=256, help="rendered mode: samples per pixel of the (cached) renders")
+    ap.add_argument("--render-seed", type=int, default=None, help="rendered mode: the renders' sampler seed (default 100 x the pose seed)")
     args = ap.parse_args()
     if args.rendered:
         from _calib_renders import RunConfig, main_rendered, merge_plates
 
-        cfg = RunConfig(view_set=args.view_set, window=args.window, weighting=args.weighting, spp=args.spp)
+        cfg = RunConfig(view_set=args.view_set, window=args.window, weighting=args.weighting, spp=args.spp, render_seed=args.render_seed)
         if args.merge:
             print(f"wrote {merge_plates(cfg)}")
             return
