@@ -283,7 +283,7 @@ def calibrate_detected(
         T = float(cal.info["thickness_mm"])
         kw = dict(kw, estimate_thickness=False)
     for _ in range(n_pass):
-        T = float(cal.info["thickness_mm"])
+        T = float(cal.info.get("thickness_mm", T))
         views = []
         for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs):
             labels = list(d.blobs)
