@@ -9,7 +9,7 @@ import pytest
 
 import estimate
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, synthetic_case
+from test_uncertainty_synth import K_SYNTH, pose_case, synthetic_case
 from uncertainty._ellipse import distances, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
 from uncertainty.convergence import autocorr_time
 from uncertainty.merge import MERGED_BRANCH, _mixture_indices
@@ -22,8 +22,7 @@ _post = importlib.import_module("uncertainty.posterior")
 
 @pytest.fixture(scope="module")
 def case1():
-    circle, pts, _ = synthetic_case(11, 1.0, n_points=80, sigma=SIGMA)
-    return circle, pts, U.pose_vector(circle.center, circle.normal)
+    return pose_case(11, 1.0, SIGMA)
 
 
 @pytest.fixture(scope="module")

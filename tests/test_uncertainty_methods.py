@@ -6,15 +6,14 @@ import numpy as np
 import pytest
 
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, synthetic_case
+from test_uncertainty_synth import K_SYNTH, pose_case
 
 SIGMA = 0.2
 
 
 @pytest.fixture(scope="module")
 def case30():
-    circle, pts, _ = synthetic_case(1, 30.0, n_points=80, sigma=SIGMA)
-    return circle, pts, U.pose_vector(circle.center, circle.normal)
+    return pose_case(1, 30.0, SIGMA)
 
 
 @pytest.fixture(scope="module")

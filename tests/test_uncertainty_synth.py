@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimate import Circle, plane_basis, project_circle
+import uncertainty as U
 
 K_SYNTH = np.array([[1200.0, 0.0, 640.0], [0.0, 1200.0, 480.0], [0.0, 0.0, 1.0]])
 
@@ -53,6 +54,12 @@ def synthetic_case(seed: int, tilt_deg: float, n_points: int = 80, sigma: float 
     circle = random_circle(rng, tilt_deg, radius)
     exact = arc_points(project_circle(circle, K_SYNTH), n_points, rng)
     return circle, exact + rng.normal(0.0, sigma, exact.shape), exact
+
+
+def pose_case(seed: int, tilt_deg: float, sigma: float = 0.2, n_points: int = 80):
+    """(truth Circle, noisy points, truth pose vector) of :func:`synthetic_case`."""
+    circle, pts, _ = synthetic_case(seed, tilt_deg, n_points=n_points, sigma=sigma)
+    return circle, pts, U.pose_vector(circle.center, circle.normal)
 
 
 def test_arc_points_lie_on_the_exact_conic():
