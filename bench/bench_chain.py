@@ -21,6 +21,9 @@ Floors (issue 4), with the sensor noise: RMS/CRB <= 1.5 for normal and
 depth; at 10-30 deg median normal error <= 0.1 deg and median depth error
 <= 0.3 mm per hole, and the plate normal better than the per-hole median.
 
+Frames are cached under ``.cache/circlepose`` (``experiments.frame_cache``),
+so a rerun measures the same frames.
+
 Prints the table and writes bench/results/bench_chain.json (atomically; with
 ``--merge`` keeping the rows of an earlier run that this one does not redo,
 so the two thicknesses may run separately).
@@ -44,7 +47,12 @@ sys.path[:0] = [str(ROOT)]
 import render  # noqa: E402
 from estimate import EstimateError, circle_pose, select_coplanar  # noqa: E402
 from estimate import Camera, Conic, Target, measure, plate_normal, undistort_pixels  # noqa: E402
+from experiments.frame_cache import cached_render  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
+
+#: Frames are rendered once and read back (``experiments.frame_cache``): the
+#: same frames before and after a change of the chain.
+FRAME_CACHE = ROOT / ".cache" / "circlepose"
 
 
 def _angle_deg(a, b):
@@ -189,7 +197,7 @@ def main(argv=None):
     for thickness in args.thickness:
         for tilt in tilts:
             scene = render.default_scene(tilt_deg=tilt, thickness_mm=thickness)
-            frame = render.render(scene, spp=spp, seed=1)
+            frame = cached_render(scene, spp=spp, seed=1, root=FRAME_CACHE)
             for cfg in CONFIGS:
                 try:
                     r = evaluate(frame, scene, cfg)
