@@ -38,7 +38,7 @@ from ..errors import DegenerateConicError, EstimateError
 from ..forward.distortion import distort_pixels, undistort_pixels
 from ..forward.geometry import Circle
 from ..forward.projection import project_circle
-from ..thick.aperture import aperture_arcs
+from ..thick.aperture import aperture_corners
 
 #: Detections on a thick plate that take their geometry from the previous
 #: fit's rims (the second starts from rims free of the first edges' corner
@@ -106,7 +106,7 @@ def corner_mask(points: np.ndarray, rims: RimPair, radius_px: float) -> np.ndarr
     not overlap."""
     points = np.asarray(points, dtype=np.float64)
     try:
-        corners = aperture_arcs(rims.front, rims.back)[2]
+        corners = aperture_corners(rims.front, rims.back)
     except DegenerateConicError:
         return np.ones(len(points), bool)
     if len(corners) == 0:

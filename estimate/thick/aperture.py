@@ -15,8 +15,8 @@ face-on view, where the aperture is that ellipse). It is not an ellipse.
 
 The corners are found exactly: with the front ellipse parametrised as
 ``p(phi) = centre + R diag(a, b) (cos phi, sin phi)``, ``F_back(p(phi))`` is a
-trigonometric polynomial of degree 2, i.e. a quartic in ``z = exp(i phi)``; its
-roots on the unit circle, polished by Newton's method, are the corners.
+trigonometric polynomial of degree 2; its sign changes, polished by Newton's
+method, are the corners (:mod:`estimate.thick.corners_kernel`).
 """
 
 from __future__ import annotations
@@ -30,16 +30,14 @@ from ..forward.conic import Conic, conic_values
 from ..forward.geometry import Circle
 from ..forward.projection import project_circle
 from ..validate import as_intrinsics, nonnegative_scalar
+from .corners_kernel import STATUS_NO_OVERLAP, STATUS_NOT_ELLIPSE, trig_coefficients, trig_roots
+from .corners_kernel import aperture_corners as corner_kernel
 
 #: Labels of boundary and edge points.
 FRONT_RIM = 0
 BACK_RIM = 1
 DROPPED = -1
 
-#: Roots of the corner quartic with ``| |z| - 1 |`` below this are taken as
-#: real intersections before polishing (the quartic's roots are accurate to
-#: ~1e-8 near a double root, i.e. at a near-tangency).
-_UNIT_CIRCLE_TOL = 1e-5
 #: Dense samples per arc to tabulate arc length (sampling error ~ 1/m^2).
 _ARC_TABLE = 4097
 
@@ -60,38 +58,14 @@ def ellipse_frame(conic: Conic) -> np.ndarray:
     return np.array([[e.a * c, -e.b * s, e.cu], [e.a * s, e.b * c, e.cv], [0.0, 0.0, 1.0]])
 
 
-def _trig_coefficients(M: np.ndarray, Q_other: np.ndarray) -> np.ndarray:
-    """(k0, k1c, k1s, k2c, k2s) of ``F_other(p(phi)) = k0 + k1c cos + k1s sin +
-    k2c cos 2phi + k2s sin 2phi`` for the ellipse parametrised by ``M``."""
-    G = M.T @ Q_other @ M
-    return np.array([0.5 * (G[0, 0] + G[1, 1]) + G[2, 2], 2 * G[0, 2], 2 * G[1, 2], 0.5 * (G[0, 0] - G[1, 1]), G[0, 1]])
-
-
-def _trig_value(k: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    c1, s1, c2, s2 = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
-    f = k[0] + k[1] * c1 + k[2] * s1 + k[3] * c2 + k[4] * s2
-    df = -k[1] * s1 + k[2] * c1 - 2 * k[3] * s2 + 2 * k[4] * c2
-    return f, df
-
-
 def intersection_angles(M: np.ndarray, Q_other: np.ndarray) -> np.ndarray:
     """Parametric angles in [0, 2 pi), sorted, of the real intersections of the
-    ellipse ``M`` (see :func:`ellipse_frame`) with the conic ``Q_other``."""
-    k = _trig_coefficients(M, Q_other)
-    k = k / np.max(np.abs(k))
-    # z^2 F(phi) with cos = (z + 1/z)/2, sin = (z - 1/z)/(2i): a quartic in z.
-    poly = [0.5 * (k[3] - 1j * k[4]), 0.5 * (k[1] - 1j * k[2]), k[0], 0.5 * (k[1] + 1j * k[2]), 0.5 * (k[3] + 1j * k[4])]
-    z = np.roots(poly)
-    phi = np.angle(z[np.abs(np.abs(z) - 1) < _UNIT_CIRCLE_TOL])
-    for _ in range(6):  # Newton on the real trigonometric equation
-        f, df = _trig_value(k, phi)
-        ok = np.abs(df) > 1e-14
-        phi = np.where(ok, phi - np.where(ok, f / np.where(ok, df, 1.0), 0.0), phi)
-    phi = np.sort(np.mod(phi, 2 * np.pi))
-    if phi.size > 1:  # a near-double root (tangency) polishes to one point
-        keep = np.diff(np.concatenate([phi, [phi[0] + 2 * np.pi]])) > 1e-9
-        phi = phi[keep]
-    return phi
+    ellipse ``M`` (see :func:`ellipse_frame`) with the conic ``Q_other``: the
+    sign changes of ``F_other(p(phi))``, a trigonometric polynomial of degree
+    2, polished to machine precision
+    (:func:`estimate.thick.corners_kernel.trig_roots`)."""
+    M = np.ascontiguousarray(M, dtype=np.float64)
+    return trig_roots(trig_coefficients(M, np.ascontiguousarray(Q_other, dtype=np.float64)))
 
 
 def _ellipse_points(M: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -176,6 +150,22 @@ def aperture_arcs(front_conic: Conic, back_conic: Conic) -> tuple[list, list, np
     return front, back, corners
 
 
+def aperture_corners(front_conic: Conic, back_conic: Conic) -> np.ndarray:
+    """The corners (k, 2) of the aperture of two rim images, as
+    :func:`aperture_arcs` returns them (none for one rim's image inside the
+    other's, or the same conic twice), compiled in one call
+    (:func:`estimate.thick.corners_kernel.aperture_corners`). Raises
+    :class:`DegenerateConicError` where a rim's image is not an ellipse or
+    the interiors do not overlap."""
+    status, corners = corner_kernel(np.ascontiguousarray(front_conic.matrix, dtype=np.float64),
+                                    np.ascontiguousarray(back_conic.matrix, dtype=np.float64))
+    if status == STATUS_NOT_ELLIPSE:
+        raise DegenerateConicError("a rim's image is not an ellipse")
+    if status == STATUS_NO_OVERLAP:
+        raise DegenerateConicError("the rims' images do not overlap: no visible aperture")
+    return corners
+
+
 def visible_aperture(circle_front: Circle, thickness_mm: float, K, n: int = 720) -> ApertureBoundary:
     """Exact boundary of the visible aperture of a through-hole.
 
@@ -229,4 +219,4 @@ def visible_aperture(circle_front: Circle, thickness_mm: float, K, n: int = 720)
     return ApertureBoundary(points, labels, corners, Qf, Qb, area)
 
 
-__all__ = ["ApertureBoundary", "visible_aperture", "rim_circles", "aperture_arcs", "FRONT_RIM", "BACK_RIM", "DROPPED"]
+__all__ = ["ApertureBoundary", "visible_aperture", "rim_circles", "aperture_arcs", "aperture_corners", "FRONT_RIM", "BACK_RIM", "DROPPED"]

@@ -26,7 +26,7 @@ _F0_ROUNDING = 64 * np.finfo(float).eps
 
 
 @numba.njit(cache=True)
-def _ellipse_of(Q):
+def ellipse_params(Q):
     """(cu, cv, a, b, cos theta, sin theta) of the conic Q (any scale and
     sign), and whether it is a real, non-degenerate ellipse (as
     :func:`estimate.forward.conic.ellipse_mask`)."""
@@ -64,54 +64,69 @@ def _ellipse_of(Q):
 
 
 @numba.njit(cache=True)
-def _orthogonal(points, Q, dQ, with_jacobian):
+def orthogonal_point(x, y, Q, dQ, ell, J, i):
+    """Signed orthogonal distance of the point (x, y) to the ellipse ``Q``
+    whose parameters ``ell`` are :func:`ellipse_params`'s first six, and its
+    derivatives for ``dQ`` (P, 3, 3; P = 0: none) into ``J[i]``."""
+    cu, cv, a, b, c, s = ell[0], ell[1], ell[2], ell[3], ell[4], ell[5]
+    du, dv = x - cu, y - cv
+    y0, y1 = c * du + s * dv, -s * du + c * dv
+    x0, x1 = foot_point(y0, y1, a, b)
+    dist = math.hypot(y0 - x0, y1 - x1)
+    d = dist if (y0 / a) ** 2 + (y1 / b) ** 2 > 1.0 else -dist
+    h0, h1 = cu + c * x0 - s * x1, cv + s * x0 + c * x1  # the foot in the image
+    g0 = Q[0, 0] * h0 + Q[0, 1] * h1 + Q[0, 2]
+    g1 = Q[1, 0] * h0 + Q[1, 1] * h1 + Q[1, 2]
+    grad = 2.0 * math.hypot(g0, g1)
+    for k in range(dQ.shape[0]):
+        D = dQ[k]
+        val = (h0 * (D[0, 0] * h0 + D[0, 1] * h1 + D[0, 2]) + h1 * (D[1, 0] * h0 + D[1, 1] * h1 + D[1, 2])
+               + (D[2, 0] * h0 + D[2, 1] * h1 + D[2, 2]))
+        J[i, k] = val / grad
+    return d
+
+
+@numba.njit(cache=True)
+def sampson_point(x, y, Q, dQ, J, i):
+    """Sampson's distance ``F / |grad F|`` of the point (x, y) to the conic
+    ``Q``, and its derivatives for ``dQ`` (P, 3, 3; P = 0: none) into ``J[i]``."""
+    q0 = Q[0, 0] * x + Q[1, 0] * y + Q[2, 0]
+    q1 = Q[0, 1] * x + Q[1, 1] * y + Q[2, 1]
+    q2 = Q[0, 2] * x + Q[1, 2] * y + Q[2, 2]
+    val = x * q0 + y * q1 + q2
+    nw = math.hypot(q0, q1)
+    for k in range(dQ.shape[0]):
+        D = dQ[k]
+        e0 = D[0, 0] * x + D[0, 1] * y + D[0, 2]
+        e1 = D[1, 0] * x + D[1, 1] * y + D[1, 2]
+        e2 = D[2, 0] * x + D[2, 1] * y + D[2, 2]
+        dval = x * e0 + y * e1 + e2
+        dnw = (q0 * e0 + q1 * e1) / nw
+        J[i, k] = dval / (2.0 * nw) - val / (2.0 * nw * nw) * dnw
+    return val / (2.0 * nw)
+
+
+@numba.njit(cache=True)
+def _orthogonal(points, Q, dQ):
     n, P = points.shape[0], dQ.shape[0]
     d = np.empty(n)
     J = np.zeros((n, P))
-    cu, cv, a, b, c, s, ok = _ellipse_of(Q)
+    cu, cv, a, b, c, s, ok = ellipse_params(Q)
     if not ok:
         return d, J, False
+    ell = np.array([cu, cv, a, b, c, s])
     for i in range(n):
-        du, dv = points[i, 0] - cu, points[i, 1] - cv
-        y0, y1 = c * du + s * dv, -s * du + c * dv
-        x0, x1 = foot_point(y0, y1, a, b)
-        dist = math.hypot(y0 - x0, y1 - x1)
-        d[i] = dist if (y0 / a) ** 2 + (y1 / b) ** 2 > 1.0 else -dist
-        if with_jacobian:
-            h0, h1 = cu + c * x0 - s * x1, cv + s * x0 + c * x1  # the foot in the image
-            g0 = Q[0, 0] * h0 + Q[0, 1] * h1 + Q[0, 2]
-            g1 = Q[1, 0] * h0 + Q[1, 1] * h1 + Q[1, 2]
-            grad = 2.0 * math.hypot(g0, g1)
-            for k in range(P):
-                D = dQ[k]
-                val = (h0 * (D[0, 0] * h0 + D[0, 1] * h1 + D[0, 2]) + h1 * (D[1, 0] * h0 + D[1, 1] * h1 + D[1, 2])
-                       + (D[2, 0] * h0 + D[2, 1] * h1 + D[2, 2]))
-                J[i, k] = val / grad
+        d[i] = orthogonal_point(points[i, 0], points[i, 1], Q, dQ, ell, J, i)
     return d, J, True
 
 
 @numba.njit(cache=True)
-def _sampson(points, Q, dQ, with_jacobian):
+def _sampson(points, Q, dQ):
     n, P = points.shape[0], dQ.shape[0]
     d = np.empty(n)
     J = np.zeros((n, P))
     for i in range(n):
-        x, y = points[i, 0], points[i, 1]
-        q0 = Q[0, 0] * x + Q[1, 0] * y + Q[2, 0]
-        q1 = Q[0, 1] * x + Q[1, 1] * y + Q[2, 1]
-        q2 = Q[0, 2] * x + Q[1, 2] * y + Q[2, 2]
-        val = x * q0 + y * q1 + q2
-        nw = math.hypot(q0, q1)
-        d[i] = val / (2.0 * nw)
-        if with_jacobian:
-            for k in range(P):
-                D = dQ[k]
-                e0 = D[0, 0] * x + D[0, 1] * y + D[0, 2]
-                e1 = D[1, 0] * x + D[1, 1] * y + D[1, 2]
-                e2 = D[2, 0] * x + D[2, 1] * y + D[2, 2]
-                dval = x * e0 + y * e1 + e2
-                dnw = (q0 * e0 + q1 * e1) / nw
-                J[i, k] = dval / (2.0 * nw) - val / (2.0 * nw * nw) * dnw
+        d[i] = sampson_point(points[i, 0], points[i, 1], Q, dQ, J, i)
     return d, J, True
 
 
@@ -124,11 +139,8 @@ def conic_distances(points: np.ndarray, Q: np.ndarray, dQ: np.ndarray | None, or
     Q = np.ascontiguousarray(Q, dtype=np.float64)
     with_j = dQ is not None
     D = np.ascontiguousarray(dQ, dtype=np.float64) if with_j else np.zeros((0, 3, 3))
-    d, J, ok = (_orthogonal if orthogonal else _sampson)(pts, Q, D, with_j)
+    d, J, ok = (_orthogonal if orthogonal else _sampson)(pts, Q, D)
     return d, (J if with_j else None), ok
-
-
-
 
 
 @numba.njit(cache=True)
@@ -152,7 +164,7 @@ def _cone(p, n, r, C, dC_dp, dC_dn):
 
 
 @numba.njit(cache=True)
-def _sandwich(Kinv, M, out):
+def sandwich(Kinv, M, out):
     """out = Kinv^T M Kinv (3 x 3)."""
     for a in range(3):
         for b in range(3):
@@ -167,44 +179,50 @@ def _sandwich(Kinv, M, out):
 def rim_conics_kernel(x, n0, u, v, thickness, estimate_t, radius, Kinv):
     """Unnormalised conics (2, 3, 3) of the front and back rim at pose
     parameters ``x`` on the chart (n0, u, v) and their derivatives
-    (2, P, 3, 3) (:func:`estimate.thick.model.rim_conics`)."""
+    (2, P, 3, 3) (:func:`estimate.thick.model.rim_conics`). Scalar loops
+    only: numba compiles array expressions several times slower."""
     P = 6 if estimate_t else 5
-    c = x[:3].copy()
-    n_raw = n0 + x[3] * u + x[4] * v
     t = x[5] if estimate_t else thickness
+    c, n_raw, nh, b = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for k in range(3):
+        c[k] = x[k]
+        n_raw[k] = n0[k] + x[3] * u[k] + x[4] * v[k]
     norm = math.sqrt(n_raw[0] ** 2 + n_raw[1] ** 2 + n_raw[2] ** 2)
-    nh = n_raw / norm
-    b = c - t * nh
+    for k in range(3):
+        nh[k] = n_raw[k] / norm
+        b[k] = c[k] - t * nh[k]
     Cf, Cb = np.empty((3, 3)), np.empty((3, 3))
     dCf_dp, dCf_dn = np.empty((3, 3, 3)), np.empty((3, 3, 3))
     dCb_dp, dCb_dn = np.empty((3, 3, 3)), np.empty((3, 3, 3))
     _cone(c, n_raw, radius, Cf, dCf_dp, dCf_dn)
     _cone(b, n_raw, radius, Cb, dCb_dp, dCb_dn)
-    # d b_k / d n_j = -t (I - nh nh^T)_kj / |n|: the back cone's total derivative in n.
-    tot = dCb_dn.copy()
-    for j in range(3):
-        for k in range(3):
-            db = -t * ((1.0 if k == j else 0.0) - nh[k] * nh[j]) / norm
-            tot[j] += dCb_dp[k] * db
     dC = np.zeros((2, P, 3, 3))
-    for rim in range(2):
-        dp = dCf_dp if rim == 0 else dCb_dp
-        dn = dCf_dn if rim == 0 else tot
-        for k in range(3):
-            dC[rim, k] = dp[k]
-        for k in range(3):
-            dC[rim, 3] += dn[k] * u[k]
-            dC[rim, 4] += dn[k] * v[k]
-    if estimate_t:
-        for k in range(3):
-            dC[1, 5] -= dCb_dp[k] * nh[k]
+    for a in range(3):
+        for e in range(3):
+            for k in range(3):
+                dC[0, k, a, e] = dCf_dp[k, a, e]
+                dC[1, k, a, e] = dCb_dp[k, a, e]
+            for j in range(3):
+                # d b_k / d n_j = -t (I - nh nh^T)_kj / |n|: the back cone's total derivative in n.
+                tot = dCb_dn[j, a, e]
+                for k in range(3):
+                    tot += dCb_dp[k, a, e] * (-t * ((1.0 if k == j else 0.0) - nh[k] * nh[j]) / norm)
+                dC[0, 3, a, e] += dCf_dn[j, a, e] * u[j]
+                dC[0, 4, a, e] += dCf_dn[j, a, e] * v[j]
+                dC[1, 3, a, e] += tot * u[j]
+                dC[1, 4, a, e] += tot * v[j]
+            if estimate_t:
+                for k in range(3):
+                    dC[1, 5, a, e] -= dCb_dp[k, a, e] * nh[k]
     Q = np.empty((2, 3, 3))
     dQ = np.empty((2, P, 3, 3))
-    _sandwich(Kinv, Cf, Q[0])
-    _sandwich(Kinv, Cb, Q[1])
+    sandwich(Kinv, Cf, Q[0])
+    sandwich(Kinv, Cb, Q[1])
     for rim in range(2):
         for q in range(P):
-            _sandwich(Kinv, dC[rim, q], dQ[rim, q])
+            sandwich(Kinv, dC[rim, q], dQ[rim, q])
     return Q, dQ
 
-__all__ = ["conic_distances", "rim_conics_kernel"]
+
+__all__ = ["conic_distances", "rim_conics_kernel", "ellipse_params", "orthogonal_point", "sampson_point",
+           "sandwich"]

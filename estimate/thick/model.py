@@ -28,7 +28,7 @@ from ..errors import DegenerateConicError, InvalidInputError
 from ..forward.conic import Conic
 from ..forward.geometry import plane_basis
 from ..validate import as_finite_array, nonnegative_scalar
-from .aperture import BACK_RIM, DROPPED, FRONT_RIM, aperture_arcs
+from .aperture import BACK_RIM, DROPPED, FRONT_RIM, aperture_corners
 from .distance_kernel import conic_distances, rim_conics_kernel
 
 Distance = Literal["orthogonal", "sampson"]
@@ -150,7 +150,7 @@ def split_rims(
     )
     if front_conic == back_conic:  # thickness 0: one ellipse, one rim
         return RimSplit(np.full(len(pts), FRONT_RIM, np.int8), d, np.empty((0, 2)), 0)
-    corners = aperture_arcs(front_conic, back_conic)[2]
+    corners = aperture_corners(front_conic, back_conic)
     labels = np.where(d[:, 0] >= d[:, 1], FRONT_RIM, BACK_RIM).astype(np.int8)
     if len(corners):
         near = np.min(np.linalg.norm(pts[:, None, :] - corners[None], axis=2), axis=1) < margin

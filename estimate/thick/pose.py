@@ -34,7 +34,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..errors import DegenerateConicError, FitDidNotConvergeError, InsufficientDataError, InvalidInputError
 from ..fit.algebraic import fit_algebraic
@@ -43,10 +42,10 @@ from ..solver.position import circle_pose
 from ..validate import as_finite_array, as_intrinsics, nonnegative_scalar, positive_scalar
 from .aperture import BACK_RIM, DROPPED, FRONT_RIM
 from .model import CORNER_MARGIN_PX, Distance, PoseChart, check_distance, rim_labels_at, rim_residuals
+from .solve_kernel import NO_BACK_ARC, NO_OVERLAP, NOT_ELLIPSE, OK, solve_from
 
 #: Fewest points an arc of the aperture's boundary must keep.
 MIN_POINTS_PER_ARC = 3
-_MAX_OUTER = 10
 _CONTINUATION_STEPS = 4
 
 
@@ -135,66 +134,30 @@ def _check_arcs(labels: np.ndarray, n_params: int, estimate_t: bool) -> None:
         raise InsufficientDataError("estimating the thickness needs points on both the front and the back rim")
 
 
-class _Cached:
-    """Residuals and Jacobian of one assignment, computed once per parameter vector
-    (least_squares asks for them in separate calls)."""
-
-    def __init__(self, pts, labels, chart, radius, Kinv, distance):
-        self.args = (pts, labels, chart, radius, Kinv, distance)
-        self.x, self.value = None, None
-
-    def __call__(self, x):
-        if self.x is None or not np.array_equal(x, self.x):
-            self.x, self.value = x.copy(), rim_residuals(x, *self.args)
-        return self.value
-
-    def fun(self, x):
-        return self(x)[0]
-
-    def jac(self, x):
-        return self(x)[1]
-
-
-def _lm(x, pts, labels, chart, radius, Kinv, distance):
-    keep = labels != DROPPED
-    model = _Cached(pts[keep], labels[keep], chart, radius, Kinv, distance)
-    tol = 1e-14  # the residuals are sub-pixel: run to machine precision
-    return least_squares(model.fun, x, jac=model.jac, method="lm", x_scale="jac", xtol=tol, ftol=tol, gtol=tol)
-
-
 def _solve(pts, Kinv, radius, start: Circle, thickness, estimate_t, margin, distance) -> _Solution:
-    chart = PoseChart.at(start.normal, thickness, estimate_t)
-    x = chart.start(start.center, thickness)
-    labels = rim_labels_at(x, chart, radius, Kinv, pts, margin, "sampson")
-    previous = None
-    n_nfev, ok, settled = 0, True, False
-    # Alternate: solve with the assignment fixed (Sampson distances, cheap), re-assign.
-    for outer in range(1, _MAX_OUTER + 1):
-        _check_arcs(labels, len(x), estimate_t)
-        sol = _lm(x, pts, labels, chart, radius, Kinv, "sampson")
-        n_nfev += sol.nfev
-        ok = ok and sol.status > 0
-        c, n_raw, t = chart.unpack(sol.x)
-        # Re-centre the chart on the new normal so that alpha, beta stay small.
-        chart = PoseChart.at(n_raw / np.linalg.norm(n_raw), thickness, estimate_t)
-        x = chart.start(c, t)
-        new = rim_labels_at(x, chart, radius, Kinv, pts, margin, "sampson")
-        if previous is not None:
-            # A point that keeps changing rim is as ambiguous as one at a corner.
-            new[(new != labels) & (labels != previous)] = DROPPED
-        if np.array_equal(new, labels):
-            settled = True
-            break
-        previous, labels = labels, new
-    if distance == "orthogonal":
-        # Polish with the exact distance from the Sampson optimum (a few evaluations).
-        sol = _lm(x, pts, labels, chart, radius, Kinv, "orthogonal")
-        n_nfev += sol.nfev
-        ok = ok and sol.status > 0
-        x = sol.x
+    """One start's fit: the module docstring's alternation, compiled
+    (:func:`estimate.thick.solve_kernel.solve_from`)."""
+    x, chart, labels = np.empty(6 if estimate_t else 5), np.empty((3, 3)), np.empty(len(pts), np.int8)
+    status, outer, nfev, ok = solve_from(
+        pts, Kinv, float(radius), np.asarray(start.center, dtype=np.float64),
+        np.asarray(start.normal, dtype=np.float64), float(thickness), bool(estimate_t), float(margin),
+        distance == "orthogonal", x, chart, labels)
+    if status != OK:
+        _raise_for(status, labels, len(x))
+    pose_chart = PoseChart(chart[0], chart[1], chart[2], thickness, estimate_t)
     keep = labels != DROPPED
-    r, _ = rim_residuals(x, pts[keep], labels[keep], chart, radius, Kinv, distance)
-    return _Solution(x, chart, labels, r, outer, n_nfev, ok and settled)
+    r, _ = rim_residuals(x, pts[keep], labels[keep], pose_chart, radius, Kinv, distance)
+    return _Solution(x, pose_chart, labels, r, int(outer), int(nfev), bool(ok))
+
+
+def _raise_for(status: int, labels: np.ndarray, n_params: int) -> None:
+    """The error of a failed start (:mod:`estimate.thick.solve_kernel`'s status)."""
+    if status == NOT_ELLIPSE:
+        raise DegenerateConicError("a rim's image is not an ellipse at this pose")
+    if status == NO_OVERLAP:
+        raise DegenerateConicError("the rims' images do not overlap: no visible aperture")
+    _check_arcs(labels, n_params, status == NO_BACK_ARC)
+    raise InsufficientDataError("too few points on the rims' arcs")  # pragma: no cover - _check_arcs raised
 
 
 def _refine(pts, Kinv, radius, start, thickness, estimate_t, margin, distance) -> _Solution:
