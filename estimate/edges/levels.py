@@ -85,6 +85,24 @@ def clipped_level(values: np.ndarray) -> tuple[float, float, int]:
     return med + mu, sd, int(np.count_nonzero(keep))
 
 
+def _first_order_distance(e, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    c, s = np.cos(e.theta), np.sin(e.theta)
+    x, y = u - e.cu, v - e.cv
+    gx, gy = (c * x + s * y) / e.a**2, (c * y - s * x) / e.b**2
+    rho = np.sqrt((c * x + s * y) * gx + (c * y - s * x) * gy)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the centre: 0 / 0
+        return np.where(rho > 0, (rho - 1.0) * rho / np.hypot(gx, gy), -e.b)
+
+
+def first_order_distance(conic: Conic, points: np.ndarray) -> np.ndarray:
+    """Signed distance (px, > 0 outside) of points (N, 2) from an ellipse, to
+    first order in its elliptical radius ``rho`` (1 on the ellipse,
+    homogeneous of degree 1): ``(rho - 1) / |grad rho|``, exact on a circle
+    inside and out (:func:`band_pixels`); ``-b`` at the centre."""
+    pts = np.asarray(points, dtype=np.float64)
+    return _first_order_distance(conic.to_ellipse(), pts[:, 0], pts[:, 1])
+
+
 def band_pixels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: float) -> tuple[np.ndarray, np.ndarray]:
     """Grey levels of the pixels between ``inner_px`` and ``outer_px``
     (first-order distance, pixels) from a blob's coarse ellipse, inside and
@@ -103,12 +121,7 @@ def band_pixels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     u0, u1 = max(int(e.cu - r), 0), min(int(e.cu + r) + 1, w)
     v0, v1 = max(int(e.cv - r), 0), min(int(e.cv + r) + 1, h)
     vv, uu = np.mgrid[v0:v1, u0:u1]
-    c, s = np.cos(e.theta), np.sin(e.theta)
-    x, y = uu.ravel() - e.cu, vv.ravel() - e.cv
-    gx, gy = (c * x + s * y) / e.a**2, (c * y - s * x) / e.b**2
-    rho = np.sqrt((c * x + s * y) * gx + (c * y - s * x) * gy)
-    with np.errstate(divide="ignore", invalid="ignore"):  # the centre: 0 / 0
-        dist = np.where(rho > 0, (rho - 1.0) * rho / np.hypot(gx, gy), -e.b)
+    dist = _first_order_distance(e, uu.ravel().astype(np.float64), vv.ravel().astype(np.float64))
     vals = image[v0:v1, u0:u1].ravel()
     inner_in = min(inner_px, 0.5 * e.b)  # a small blob: its central pixels
     ins = vals[(dist <= -inner_in) & (dist >= -outer_px)]
@@ -138,4 +151,4 @@ def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     return Levels(li, lo, si, so, ni, no)
 
 
-__all__ = ["Levels", "band_pixels", "blob_levels", "clipped_level", "CLIP_SIGMAS", "CLIP_ITERATIONS"]
+__all__ = ["Levels", "first_order_distance", "band_pixels", "blob_levels", "clipped_level", "CLIP_SIGMAS", "CLIP_ITERATIONS"]

@@ -57,6 +57,7 @@ import numpy as np
 
 from ...forward.conic import conic_values
 from ..geometry import RimPair, ellipse_local_geometry
+from ..levels import first_order_distance
 from .area import area_ratio, window_ellipse_area, window_sums
 
 #: Wall pixels: centres at least this far (px, a pixel's half-diagonal plus
@@ -73,6 +74,10 @@ MIN_LOCAL_WALL_PIXELS = 3.0
 WIDE_WALL_FACTOR = 3
 #: Pixels covered less than this by the wall do not estimate its level.
 MIN_WALL_COVERAGE = 0.25
+#: Pixels whose centres lie farther than this (px, first-order) outside the
+#: front rim cannot reach :data:`MIN_WALL_COVERAGE` (a centre within 0.71 px
+#: can): their coverage is 0 without its exact area.
+CANDIDATE_PX = 2.0
 
 
 class WallModel(NamedTuple):
@@ -98,30 +103,61 @@ class WallModel(NamedTuple):
     sigma_pixel: float
 
 
-def wall_coverage(shape: tuple[int, int], rims: RimPair) -> np.ndarray:
-    """(H, W) float: each pixel's area inside the front rim's image for the pixels whose centres lie
+class Coverage(NamedTuple):
+    """Wall coverages of the pixels of a box of the image: ``values`` (h, w)
+    for the pixels ``[v0, v0 + h) x [u0, u0 + w)`` (zero beyond the image)."""
+
+    values: np.ndarray
+    u0: int
+    v0: int
+
+    def of(self, image: np.ndarray) -> np.ndarray:
+        """The same box of ``image`` (zeros beyond it)."""
+        h, w = self.values.shape
+        out = np.zeros((h, w))
+        H, W = image.shape
+        a, b = max(self.v0, 0), min(self.v0 + h, H)
+        c, d = max(self.u0, 0), min(self.u0 + w, W)
+        if a < b and c < d:
+            out[a - self.v0:b - self.v0, c - self.u0:d - self.u0] = image[a:b, c:d]
+        return out
+
+
+def wall_coverage(shape: tuple[int, int], rims: RimPair, box: tuple[int, int, int, int] | None = None) -> Coverage:
+    """Each pixel's area inside the front rim's image for the pixels whose centres lie
     :data:`WALL_CLEARANCE_PX` outside the back rim's (no light through the
     hole reaches them), where that area is at least
     :data:`MIN_WALL_COVERAGE`; 0 elsewhere. Inside the front rim and outside
-    the back rim is the wall: these pixels are wall and face only."""
+    the back rim is the wall: these pixels are wall and face only. Over
+    the front rim's bounding box (in an image of ``shape``), or its union
+    with ``box`` (u0, v0, u1, v1: the pixels u0 <= u < u1, v0 <= v < v1);
+    the coverage is 0 beyond the front rim's bounding box and the image."""
     e = rims.front.to_ellipse()
     h, w = shape
     u0, u1 = max(int(e.cu - e.a - 2), 0), min(int(e.cu + e.a + 3), w)
     v0, v1 = max(int(e.cv - e.a - 2), 0), min(int(e.cv + e.a + 3), h)
-    cov = np.zeros(shape)
+    bu0, bv0, bu1, bv1 = u0, v0, max(u1, u0), max(v1, v0)
+    if box is not None:
+        bu0, bv0, bu1, bv1 = min(bu0, box[0]), min(bv0, box[1]), max(bu1, box[2]), max(bv1, box[3])
+    cov = Coverage(np.zeros((bv1 - bv0, bu1 - bu0)), bu0, bv0)
+    u0, u1, v0, v1 = max(u0, bu0), min(u1, bu1), max(v0, bv0), min(v1, bv1)
     if u1 <= u0 or v1 <= v0:
         return cov
     vv, uu = np.mgrid[v0:v1, u0:u1]
     pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
+    # Only pixels outside the back rim and near the front rim can be wall
+    # (a coverage of MIN_WALL_COVERAGE puts the centre within 0.71 px of it):
+    # the rest keep 0 without the nearest-point iteration (10x fewer pixels).
+    cand = np.flatnonzero((conic_values(rims.back.matrix, pts) > 0)
+                          & (first_order_distance(rims.front, pts) < CANDIDATE_PX))
     # Outside the back rim's image the nearest-point iteration is well posed
     # (no evolute there); the front rim's coverage is exact.
-    gb = ellipse_local_geometry(rims.back, pts)
-    outside_back = conic_values(rims.back.matrix, pts) > 0
-    clear = outside_back & (np.sum((pts - gb.foot) * gb.normals, axis=1) > WALL_CLEARANCE_PX)
+    gb = ellipse_local_geometry(rims.back, pts[cand])
+    clear = cand[np.sum((pts[cand] - gb.foot) * gb.normals, axis=1) > WALL_CLEARANCE_PX]
     c = np.zeros(len(pts))
     c[clear] = window_ellipse_area(rims.front, pts[clear], 0)
     c[c < MIN_WALL_COVERAGE] = 0.0
-    cov[v0:v1, u0:u1] = c.reshape(v1 - v0, u1 - u0)
+    cov.values[v0 - bv0:v1 - bv0, u0 - bu0:u1 - bu0] = c.reshape(v1 - v0, u1 - u0)
     return cov
 
 
@@ -130,11 +166,12 @@ def wall_level(img: np.ndarray, rims: RimPair, face_level: float) -> tuple[float
     the least-squares ``L_w`` of ``I = L_f + c (L_w - L_f)`` over the pixels
     of :func:`wall_coverage` (c their wall coverage), ``sum c^2`` (NaN, 0
     without any)."""
-    c = wall_coverage(img.shape, rims)
+    cov = wall_coverage(img.shape, rims)
+    c = cov.values
     c2 = float(np.sum(c * c))
     if c2 == 0:
         return np.nan, 0.0
-    return float(face_level + np.sum(c * (img - face_level)) / c2), c2
+    return float(face_level + np.sum(c * (cov.of(img) - face_level)) / c2), c2
 
 
 def front_disc_areas(rims: RimPair, centres: np.ndarray, h: int) -> np.ndarray:
@@ -162,19 +199,25 @@ def wall_model(img: np.ndarray, sums: np.ndarray, centres: np.ndarray, labels: n
     rim); ``levels.outside`` is the face level. None where the crescent's
     wall pixels count fewer than :data:`MIN_WALL_PIXELS` (effective)."""
     l_face = levels.outside
-    c = wall_coverage(img.shape, rims)
+    # One box holds the crescent and every window, the widest included: the
+    # coverage and its products there (0 beyond the image, as a padding of
+    # the image would be), not over the whole image (5x less time).
+    hw = WIDE_WALL_FACTOR * h
+    lo, hi = centres.min(axis=0) - hw, centres.max(axis=0) + hw + 1
+    cov = wall_coverage(img.shape, rims, (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])))
+    c, offset = cov.values, np.array([cov.u0, cov.v0])
     c2_all = float(np.sum(c * c))
     if c2_all < MIN_WALL_PIXELS:
         return None
-    l_global = float(l_face + np.sum(c * (img - l_face)) / c2_all)
-    c1, c2, cp = (window_sums(x, centres, h) for x in (c, c * c, c * (img - l_face)))
+    cp_box = c * (cov.of(img) - l_face)
+    l_global = float(l_face + np.sum(cp_box) / c2_all)
+    local_centres = centres - offset
+    c1, c2, cp = (window_sums(x, local_centres, h) for x in (c, c * c, cp_box))
     local = c2 >= MIN_LOCAL_WALL_PIXELS
     # Too few in the window (a crescent under ~1.5 px wide): the wall's level
     # from a wider neighbourhood along it before the whole crescent's (the
     # rendered wall's level varies along the crescent by ~20 %).
-    hw = WIDE_WALL_FACTOR * h
-    pad = ((hw, hw), (hw, hw))
-    c2w, cpw = (window_sums(np.pad(x, pad), centres + hw, hw) for x in (c * c, c * (img - l_face)))
+    c2w, cpw = (window_sums(x, local_centres, hw) for x in (c * c, cp_box))
     wide = ~local & (c2w >= MIN_LOCAL_WALL_PIXELS)
     l_wall = np.where(local, l_face + cp / np.maximum(c2, 1e-12),
                       np.where(wide, l_face + cpw / np.maximum(c2w, 1e-12), l_global))
@@ -195,5 +238,5 @@ def wall_model(img: np.ndarray, sums: np.ndarray, centres: np.ndarray, labels: n
                      l_global, c2_all, float(np.sqrt(pixel_variance_at(l_global, levels))))
 
 
-__all__ = ["WallModel", "wall_model", "wall_level", "wall_coverage", "WALL_CLEARANCE_PX", "MIN_WALL_PIXELS",
+__all__ = ["WallModel", "Coverage", "wall_model", "wall_level", "wall_coverage", "WALL_CLEARANCE_PX", "MIN_WALL_PIXELS",
            "MIN_LOCAL_WALL_PIXELS"]
