@@ -41,8 +41,9 @@ class EdgePoints:
         Outward shift already applied to each point to remove the detector's
         curvature bias (zeros where the detector has none).
     n_rejected : int
-        Candidate windows the detector discarded (no edge, ambiguous, or
-        outside the model's range).
+        Candidates the detector discarded: windows (moment) or gradient
+        maxima near the boundary model (gradient) with no edge, an
+        ambiguous one, or one outside the model's range.
     profile_sigma_px : float
         Median width (sd, pixels) of the edge profile where the detector
         measures it (``"gradient"``), else NaN.

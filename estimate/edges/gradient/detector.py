@@ -82,8 +82,8 @@ from .noise import (
     parabola_vertex,
     vertex_sd,
 )
-from .ripple import ripple_error
-from .wall import local_wall_levels, subtract_wall_step, wall_level
+from .ripple import ripple_damping, ripple_error
+from .wall import crescent, local_wall_levels, subtract_wall_step, wall_level
 
 #: Arc length (in filter sigmas) per independent gradient edge point: the
 #: points' errors share the smoothing kernel's support along the edge, whose
@@ -119,15 +119,24 @@ def _model_geometry(conic, rims, pts):
 def _maxima(img, conic, rims, sigma, band_px, ripple=True, wall=None):
     """Devernay edge pixels within ``band_px`` of the boundary model and their
     vertex along its normal: foot points, normals, radii of curvature,
-    vertices ``d*``, widths ``s^2``, and what the noise needs."""
+    vertices ``d*``, widths ``s^2``, what the noise needs, and how many of
+    the maxima near the model were not kept."""
     margin = int(np.ceil(4 * sigma)) + band_px + 3
     u0, u1, v0, v1 = _roi(conic if rims is None else rims.front, img.shape, margin)
     roi = img[v0:v1, u0:u1]
     gu = ndimage.gaussian_filter(roi, sigma, order=(0, 1), mode="nearest")  # d/du: axis 1 is u
     gv = ndimage.gaussian_filter(roi, sigma, order=(1, 0), mode="nearest")
     mag = np.hypot(gu, gv)
-    vv, uu = np.mgrid[1 : roi.shape[0] - 1, 1 : roi.shape[1] - 1]
-    r, c = vv.ravel(), uu.ravel()
+    # Maxima first (a few per cent of the box's pixels), then which of them
+    # lie near the boundary model: the same set as the reverse order (both
+    # tests are per pixel), with the model's geometry for far fewer pixels.
+    core = (slice(1, -1), slice(1, -1))
+    horiz_all = np.abs(gu[core]) >= np.abs(gv[core])
+    m0_all = mag[core]
+    mm_all = np.where(horiz_all, mag[1:-1, :-2], mag[:-2, 1:-1])
+    mp_all = np.where(horiz_all, mag[1:-1, 2:], mag[2:, 1:-1])
+    r, c = np.nonzero((m0_all > mm_all) & (m0_all >= mp_all) & (mm_all > 0) & (mp_all > 0))
+    r, c = r + 1, c + 1
     pts = np.column_stack([c + u0, r + v0]).astype(np.float64)
     if rims is None:
         with np.errstate(divide="ignore", invalid="ignore"):  # the centre's zero gradient
@@ -135,11 +144,10 @@ def _maxima(img, conic, rims, sigma, band_px, ripple=True, wall=None):
     else:
         near = np.abs(_model_geometry(None, rims, pts)[3]) <= band_px
     r, c = r[near], c[near]
+    n_cand = len(r)
     horiz = np.abs(gu[r, c]) >= np.abs(gv[r, c])
     dr, dc = np.where(horiz, 0, 1), np.where(horiz, 1, 0)
     m0, mm, mp = mag[r, c], mag[r - dr, c - dc], mag[r + dr, c + dc]
-    is_max = (m0 > mm) & (m0 >= mp) & (mm > 0) & (mp > 0)
-    r, c, dr, dc, horiz, m0, mm, mp = (x[is_max] for x in (r, c, dr, dc, horiz, m0, mm, mp))
     g_hat = np.column_stack([gu[r, c], gv[r, c]]) / m0[:, None]
     centre = np.column_stack([c + u0, r + v0]).astype(np.float64)
     step = np.column_stack([dc, dr]).astype(np.float64)
@@ -158,7 +166,7 @@ def _maxima(img, conic, rims, sigma, band_px, ripple=True, wall=None):
     if ripple:
         vertex = _remove_ripple(vertex, d[keep], centre[keep], horiz[keep], normals, sigma)
     return (foot, normals, radius, vertex, -1.0 / (2 * a[ok_v]),
-            (grad[ok_v], mags[keep], g_hat[keep], horiz[keep]), int(len(is_max) - len(keep)))
+            (grad[ok_v], mags[keep], g_hat[keep], horiz[keep]), int(n_cand - len(keep)))
 
 
 def _without_wall(vertex, a, grad, d, mags, centre, step, rims, wall):
@@ -167,7 +175,7 @@ def _without_wall(vertex, a, grad, d, mags, centre, step, rims, wall):
     front-rim arc (a single step), the front rim's ridge offset by its own
     curvature, the wall level each point's own. Returns the fit and a mask of
     points left valid."""
-    img, levels, radius = wall
+    img, levels, radius, cres = wall
     label = aperture_local_geometry(rims, centre)[2]
     back = label == 1
     valid = np.ones(len(d), bool)
@@ -182,7 +190,7 @@ def _without_wall(vertex, a, grad, d, mags, centre, step, rims, wall):
         e[:, i] = np.sum((centre[back] + k * step[back] - g.foot) * g.normals, axis=1)
         if k == 0:
             ridge = blurred_disc_ridge_offset(np.minimum(g.radius, 1e4), s2)
-    l_wall = local_wall_levels(img, rims, centre[back], radius, levels.outside)
+    l_wall = local_wall_levels(cres, centre[back], radius, levels.outside)
     ratio = np.nan_to_num((l_wall - levels.outside) / (levels.inside - l_wall))
     vb, ab, gb, okb = subtract_wall_step(d[back], mags[back], e - ridge[:, None], ratio, s2)
     vertex, a, grad = vertex.copy(), a.copy(), grad.copy()
@@ -202,8 +210,9 @@ def _remove_ripple(vertex, d, centre, horiz, normals, sigma, steps: int = 3):
     along, across = np.where(horiz, normals[:, 0], normals[:, 1]), np.where(horiz, normals[:, 1], normals[:, 0])
     tan_phi = np.abs(across) / np.maximum(np.abs(along), 1e-12)
     x = x_meas
+    damping = ripple_damping(tan_phi, sigma)  # the direction's: the same every step
     for _ in range(steps):
-        x = x_meas - ripple_error(x - np.round(x), tan_phi, sigma)
+        x = x_meas - ripple_error(x - np.round(x), tan_phi, sigma, damping)
     return vertex + (x - x_meas) * slope
 
 
@@ -286,9 +295,10 @@ def gradient_edges(
     noise_var = 0.5 * (levels.sigma_inside**2 + levels.sigma_outside**2)
     wall = None
     if rims is not None and opts.wall_model:
-        l_wall, n_wall = wall_level(img, rims, levels.outside)
+        cres = crescent(img, rims)
+        l_wall, n_wall = wall_level(cres, levels.outside)
         if n_wall >= MIN_WALL_PIXELS and l_wall != levels.inside:
-            wall = (img, levels, 3 * sigma + 1.0)
+            wall = (img, levels, 3 * sigma + 1.0, cres)
     n_pass = 1 if rims is not None else opts.passes
     for k in range(n_pass):
         model = conic

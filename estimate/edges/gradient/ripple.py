@@ -65,17 +65,27 @@ def ripple_coefficients(sigma_px: float) -> np.ndarray:
     return _coefficients(float(sigma_px))[0].copy()
 
 
-def ripple_error(phase: np.ndarray, tan_phi: np.ndarray, sigma_px: float) -> np.ndarray:
-    """Error (px, along the sampling axis, towards +u or +v) of the
-    three-sample fit for an edge crossing at ``phase`` (``x0 - round(x0)``)
-    with its normal at ``arctan(tan_phi)`` from the axis, from (1) and (2)."""
+def ripple_damping(tan_phi: np.ndarray, sigma_px: float) -> np.ndarray:
+    """The factors ``b_n A_n(t)`` (N, :data:`N_HARMONICS`) of (1) with (2) for
+    edges whose normals lie at ``arctan(tan_phi)`` from the sampling axis:
+    they depend on the direction only, so a fixed-point search over the
+    phase (:func:`ripple_error`) computes them once."""
     b, w0 = _coefficients(float(sigma_px))
     t = np.abs(np.asarray(tan_phi, dtype=np.float64))[:, None]
     n = np.arange(1, len(b) + 1)[None]
     m = np.arange(len(w0)) - len(w0) // 2
     rows = np.cos(2 * np.pi * (n * t)[..., None] * m) @ w0
-    damp = rows * np.sinc(n * t)
-    return np.sum(b * damp * np.sin(2 * np.pi * n * np.asarray(phase, dtype=np.float64)[:, None]), axis=1)
+    return b * (rows * np.sinc(n * t))
 
 
-__all__ = ["ripple_coefficients", "ripple_error", "N_HARMONICS"]
+def ripple_error(phase: np.ndarray, tan_phi: np.ndarray, sigma_px: float, damping: np.ndarray | None = None):
+    """Error (px, along the sampling axis, towards +u or +v) of the
+    three-sample fit for an edge crossing at ``phase`` (``x0 - round(x0)``)
+    with its normal at ``arctan(tan_phi)`` from the axis, from (1) and (2)
+    (``damping``: :func:`ripple_damping` of ``tan_phi``, if at hand)."""
+    damp = ripple_damping(tan_phi, sigma_px) if damping is None else damping
+    n = np.arange(1, damp.shape[1] + 1)[None]
+    return np.sum(damp * np.sin(2 * np.pi * n * np.asarray(phase, dtype=np.float64)[:, None]), axis=1)
+
+
+__all__ = ["ripple_coefficients", "ripple_error", "ripple_damping", "N_HARMONICS"]

@@ -28,9 +28,13 @@ pixels near it (:func:`local_wall_levels`).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from ...forward.conic import conic_values
 from ..geometry import RimPair, ellipse_local_geometry
+from ..levels import first_order_distance
 from .noise import parabola_vertex
 
 #: Fixed-point steps of :func:`subtract_wall_step` (each shrinks the
@@ -42,6 +46,10 @@ WALL_STEPS = 6
 WALL_CLEARANCE_PX = 0.75
 #: Fewest pure wall pixels for their mean as the wall level.
 MIN_PURE_PIXELS = 4
+#: Pixels whose centres lie farther than this (px, first-order) outside the
+#: front rim are not the crescent's (its pixels lie within
+#: :data:`WALL_CLEARANCE_PX`).
+CANDIDATE_PX = 2.0
 
 
 def _box_coverage(d: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -60,43 +68,56 @@ def _box_coverage(d: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.clip(np.where(x <= 0, 0.0, np.where(x >= w1 + w2, 1.0, out)), 0.0, 1.0)
 
 
-def _crescent(img: np.ndarray, rims: RimPair):
-    """Pixel centres (M, 2), grey levels and wall coverages of the pixels
-    clear of the aperture (centres :data:`WALL_CLEARANCE_PX` outside the back
-    rim) and touching the front rim's image."""
+class Crescent(NamedTuple):
+    """The pixels clear of a through-hole's aperture (centres
+    :data:`WALL_CLEARANCE_PX` outside the back rim's image) and touching the
+    front rim's: centres (M, 2), grey levels (M,) and wall coverages (M,)."""
+
+    points: np.ndarray
+    values: np.ndarray
+    coverage: np.ndarray
+
+
+def crescent(img: np.ndarray, rims: RimPair) -> Crescent:
+    """The :class:`Crescent` of a hole: computed once per detection and shared
+    by :func:`wall_level`, :func:`wall_pixels` and :func:`local_wall_levels`."""
     e = rims.front.to_ellipse()
     h, w = img.shape
     u0, u1 = max(int(e.cu - e.a - 2), 0), min(int(e.cu + e.a + 3), w)
     v0, v1 = max(int(e.cv - e.a - 2), 0), min(int(e.cv + e.a + 3), h)
     if u1 <= u0 or v1 <= v0:
-        return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+        return Crescent(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     vv, uu = np.mgrid[v0:v1, u0:u1]
     pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
+    # Only pixels outside the back rim and inside or near the front rim can
+    # qualify: the nearest-point iterations for those only (elementwise, so
+    # the same values; 10x fewer pixels).
+    cand = (conic_values(rims.back.matrix, pts) > 0) & (first_order_distance(rims.front, pts) < CANDIDATE_PX)
+    pts, vals = pts[cand], img[v0:v1, u0:u1].ravel()[cand]
     gf, gb = (ellipse_local_geometry(c, pts) for c in rims)
     d_front = np.sum((pts - gf.foot) * gf.normals, axis=1)  # > 0: outside the front rim
     outside_back = np.sum((pts - gb.foot) * gb.normals, axis=1) > WALL_CLEARANCE_PX
     keep = outside_back & (d_front < WALL_CLEARANCE_PX)
     cov = _box_coverage(d_front[keep], gf.normals[keep])
-    return pts[keep], img[v0:v1, u0:u1].ravel()[keep], cov
+    return Crescent(pts[keep], vals[keep], cov)
 
 
-def wall_pixels(img: np.ndarray, rims: RimPair) -> tuple[np.ndarray, np.ndarray]:
+def wall_pixels(cres: Crescent) -> tuple[np.ndarray, np.ndarray]:
     """Centres (M, 2) and grey levels (M,) of the hole's pure wall pixels:
-    those whose centres lie :data:`WALL_CLEARANCE_PX` inside the front rim's
-    image and as far outside the back rim's."""
-    pts, vals, cov = _crescent(img, rims)
-    pure = cov >= 1.0
-    return pts[pure], vals[pure]
+    those of its :class:`Crescent` whose centres lie :data:`WALL_CLEARANCE_PX`
+    inside the front rim's image (and as far outside the back rim's)."""
+    pure = cres.coverage >= 1.0
+    return cres.points[pure], cres.values[pure]
 
 
-def wall_level(img: np.ndarray, rims: RimPair, face_level: float) -> tuple[float, float]:
+def wall_level(cres: Crescent, face_level: float) -> tuple[float, float]:
     """Grey level of the hole's lit wall and its effective number of pixels:
     the mean of the pure wall pixels (:func:`wall_pixels`) where there are
     :data:`MIN_PURE_PIXELS`; else (a crescent narrower than ~2 px, at small
     tilts) the least-squares ``L_w`` of ``I = L_f + c (L_w - L_f)`` over the
     crescent's pixels, ``c`` their area inside the front rim's image (a
     straight edge's box coverage), with ``sum c^2`` pixels. NaN, 0 without any."""
-    pts, vals, cov = _crescent(img, rims)
+    vals, cov = cres.values, cres.coverage
     pure = cov >= 1.0
     if np.count_nonzero(pure) >= MIN_PURE_PIXELS:
         return float(np.mean(vals[pure])), float(np.count_nonzero(pure))
@@ -106,15 +127,15 @@ def wall_level(img: np.ndarray, rims: RimPair, face_level: float) -> tuple[float
     return float(face_level + np.sum(cov * (vals - face_level)) / c2), c2
 
 
-def local_wall_levels(img: np.ndarray, rims: RimPair, points: np.ndarray, radius_px: float, face_level: float,
+def local_wall_levels(cres: Crescent, points: np.ndarray, radius_px: float, face_level: float,
                       min_pixels: int = 3) -> np.ndarray:
     """Wall level beside each point: the mean of the pure wall pixels within
     ``radius_px`` of it where there are ``min_pixels`` of them, else the whole
     crescent's (:func:`wall_level`; the rendered wall is brighter where it
     sees more of the back light: ~10 % along the crescent). NaN without any
     wall pixel."""
-    pix, vals = wall_pixels(img, rims)
-    whole = wall_level(img, rims, face_level)[0]
+    pix, vals = wall_pixels(cres)
+    whole = wall_level(cres, face_level)[0]
     if len(vals) == 0:
         return np.full(len(points), whole)
     near = np.linalg.norm(points[:, None, :] - pix[None], axis=2) <= radius_px
@@ -160,4 +181,5 @@ def subtract_wall_step(d: np.ndarray, mags: np.ndarray, d_front: np.ndarray, rat
     return vertex, a, grad, valid
 
 
-__all__ = ["subtract_wall_step", "wall_level", "wall_pixels", "local_wall_levels", "WALL_STEPS"]
+__all__ = ["Crescent", "crescent", "subtract_wall_step", "wall_level", "wall_pixels", "local_wall_levels",
+           "WALL_STEPS"]
