@@ -159,13 +159,23 @@ class Conic:
     @property
     def is_ellipse(self) -> bool:
         """True for a real, non-degenerate ellipse."""
-        return bool(ellipse_mask(self.matrix))
+        cached = self.__dict__.get("_is_ellipse")
+        if cached is None:
+            # The matrix is read-only: computed once (the edge detectors ask
+            # a coarse boundary for it a few thousand times per image).
+            cached = bool(ellipse_mask(self.matrix))
+            object.__setattr__(self, "_is_ellipse", cached)
+        return cached
 
     def to_ellipse(self) -> Ellipse:
-        """Centre, semi-axes (a >= b) and major-axis angle in [0, pi).
+        """Centre, semi-axes (a >= b) and major-axis angle in [0, pi) (computed
+        once: the matrix is read-only).
 
         Raises :class:`DegenerateConicError` unless :attr:`is_ellipse`.
         """
+        cached = self.__dict__.get("_ellipse")
+        if cached is not None:
+            return cached
         if not self.is_ellipse:
             raise DegenerateConicError(f"conic is not a real ellipse: {self.describe()}")
         Q = self.matrix
@@ -177,7 +187,9 @@ class Conic:
         theta = float(np.arctan2(vec[1, 0], vec[0, 0]) % np.pi)
         if np.isclose(theta, np.pi, rtol=0, atol=1e-15):
             theta = 0.0
-        return Ellipse(float(centre[0]), float(centre[1]), float(a), float(b), theta)
+        e = Ellipse(float(centre[0]), float(centre[1]), float(a), float(b), theta)
+        object.__setattr__(self, "_ellipse", e)
+        return e
 
     def describe(self) -> str:
         """A short human-readable name of the conic's type."""
