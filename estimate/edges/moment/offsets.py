@@ -13,15 +13,20 @@ and the same bracketed Illinois iteration to the same tolerance.
 
 Why compiled (numba), and what it saves. In numpy each Illinois step of a
 pass built (windows x 64) temporaries for four ``psi`` terms and two normal
-CDFs per node: 1.5 s of the thin plate's 2.9 s. Per window here: the
-blurred root is bracketed around the exact model's (the blur moves the edge
-by at most ~``s^2 / 2 rho``, so a bracket of ``s^2 / rho + 0.01`` px holds it
-and is widened fourfold until it does), which takes the blurred model from
-~14 evaluations to ~6; the box's blur along u depends only on the nodes,
+CDFs per node: 1.5 s of the thin plate's 2.9 s. Per window here: the exact
+model's root by secant steps from the straight edge through the window's
+centre (area ``N / 2``, slope its chord), kept inside the bracket ([-full,
+full], the bracketed Illinois where they do not converge): ~5 evaluations
+where Illinois on the whole bracket took ~10; the blurred root by secant
+steps from the exact one with the exact model's slope (the blur moves the
+edge by ~``s^2 / 2 rho``): ~3 blurred evaluations where a bracket around it
+and Illinois took ~8; the box's blur along u depends only on the nodes,
 which stay put while the disc's u-extent covers the blurred box (all but
 the smallest discs), so it is computed once per window; and a ``psi`` whose
 argument lies beyond +-:data:`PSI_TAIL` is its asymptote (``0`` or ``z``, to
-1e-16), which most chord ends are. Measured: the same roots to 1e-10 px.
+1e-16), which most chord ends are. Measured: the same roots to 5e-11 px as
+the bracketed Illinois, 1.7x less time (thin plate's 16 000 windows: 0.15
+-> 0.09 s with the blur, 0.036 -> 0.022 s without).
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ import numpy as np
 #: :mod:`estimate.edges.moment.area`'s.
 ROOT_TOL_PX = 1e-10
 MAX_ROOT_STEPS = 60
+#: Secant steps before the bracketed Illinois iteration takes over.
+MAX_SECANT_STEPS = 12
 #: Beyond this |z|, ``psi(z) = z Phi(z) + phi(z)`` is 0 or z to within 1e-16.
 PSI_TAIL = 8.5
 
@@ -154,15 +161,53 @@ def _illinois(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, lo, hi, f_lo,
 
 
 @numba.njit(cache=True)
+def _secant(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, x0, f0, slope, lo, hi):
+    """The root of ``area(d) = target`` from ``x0`` (``f0`` its residual): a
+    Newton step with ``slope``, then secant steps, each kept inside the
+    bracket [lo, hi] (its middle where a step would leave it), until a step
+    is below :data:`ROOT_TOL_PX`. Returns (root, slope of the last secant,
+    converged): not converged after :data:`MAX_SECANT_STEPS` steps."""
+    x1 = x0 - f0 / slope if slope > 0 else 0.5 * (lo + hi)
+    for _ in range(MAX_SECANT_STEPS):
+        if not (x1 > lo and x1 < hi):
+            x1 = 0.5 * (lo + hi)
+        f1 = _area(x1, nx, ny, rho, e, s, gx, gw, bx_cache, cached) - target
+        if f1 < 0:
+            lo = x1
+        elif f1 > 0:
+            hi = x1
+        else:
+            return x1, slope, True
+        if f1 != f0:
+            slope = (f1 - f0) / (x1 - x0)
+        step = -f1 / slope if slope > 0 else 0.5 * (lo + hi) - x1
+        x0, f0 = x1, f1
+        x1 = x0 + step
+        if abs(step) < ROOT_TOL_PX:
+            return min(max(x1, lo), hi), slope, True
+    return x0, slope, False
+
+
+@numba.njit(cache=True)
 def _solve_one(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, full):
     """(d, ok) of one window: the exact model's root, then with a blur the
-    blurred model's from a bracket around it (module docstring)."""
-    f_lo = _exact_area(-full, nx, ny, rho, e) - target
+    blurred model's from it (module docstring)."""
+    # The disc lies beyond the window at d = -full: area 0.
+    f_lo = -target
     f_hi = _exact_area(full, nx, ny, rho, e) - target
     exact_ok = f_lo < 0 and f_hi > 0
-    d0 = 0.0
+    d0, slope = 0.0, 0.0
     if exact_ok:
-        d0 = _illinois(target, nx, ny, rho, e, 0.0, gx, gw, bx_cache, cached, -full, full, f_lo, f_hi)
+        # From the straight edge through the window's centre (area N / 2,
+        # slope its chord 2 e / max |n|), secant steps: ~5 evaluations where
+        # the bracketed Illinois took ~10.
+        chord = 2.0 * e / max(abs(nx), abs(ny))
+        guess = min(max((target - 2.0 * e * e) / chord, -full), full)
+        f_guess = _exact_area(guess, nx, ny, rho, e) - target
+        d0, slope, conv = _secant(target, nx, ny, rho, e, 0.0, gx, gw, bx_cache, cached, guess, f_guess, chord,
+                                  -full, full)
+        if not conv:
+            d0 = _illinois(target, nx, ny, rho, e, 0.0, gx, gw, bx_cache, cached, -full, full, f_lo, f_hi)
         if s == 0.0:
             return d0, True
     elif s == 0.0:
@@ -176,6 +221,14 @@ def _solve_one(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, full):
         if not exact_ok:
             return 0.0, False
     if exact_ok:
+        # The blur moves the root by ~s^2 / 2 rho: secant steps from the exact
+        # root with the exact model's slope, ~3 blurred evaluations.
+        f0 = _area(d0, nx, ny, rho, e, s, gx, gw, bx_cache, cached) - target
+        if f0 == 0:
+            return d0, True
+        d, _, conv = _secant(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, d0, f0, slope, -full, full)
+        if conv:
+            return d, True
         w = s * s / max(rho, 1.0) + 0.01
         while True:
             lo, hi = max(d0 - w, -full), min(d0 + w, full)
