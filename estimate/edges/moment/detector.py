@@ -51,6 +51,14 @@ circle for the blur's own (second-order) term.
 On a thick plate's back-rim arc, with ``rims`` and ``local_outside``, the
 window holds the lit wall of the hole too: :mod:`estimate.edges.moment.wall`.
 
+Passes. Each pass before the last only places the next one's coarse
+ellipse (its normals, curvatures and window pixels): the square windows
+solve the exact (unblurred) model there, and the blurred one in the last
+pass. The blur moves an edge by ~``s^2 / 2 rho`` (2e-4 px at the chain's
+0.1 px on 27 px holes, 7e-4 px at 0.2 px), which moves the next pass's
+points by its square, far below their noise; the blurred model costs 3x
+the exact one.
+
 ``window="band"`` or ``"matched"`` keeps (or weights) only the pixels the
 boundary crosses, with the same model pixel by pixel: about a half or a
 third of the square's noise (:mod:`estimate.edges.moment.band`).
@@ -87,11 +95,14 @@ from .square import square_solution
 WINDOW_TANGENT_SPAN = 4 * np.arcsinh(1.0) / np.pi
 
 
-def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None, window="square", band_px=None):
+def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None, window="square", band_px=None,
+              last=True):
     """One pass of the detector: square windows, or the band windows of
-    :mod:`estimate.edges.moment.band` (half-width ``band_px``, None: its default)."""
+    :mod:`estimate.edges.moment.band` (half-width ``band_px``, None: its
+    default); square windows before the ``last`` pass on the exact model
+    (module docstring, "Passes")."""
     if window == "square":
-        sol = square_solution(img, conic, levels, h, circular, blur, local_outside, rims)
+        sol = square_solution(img, conic, levels, h, circular, blur, local_outside, rims, blurred_model=last)
     else:
         sol = band_solution(img, conic, levels, h, circular, blur, local_outside, rims, band_px, window == "matched")
     xy = sol.centres + sol.d[:, None] * sol.geo.normals
@@ -208,11 +219,12 @@ def moment_edges(
     if rims is not None:
         return check_count(_one_pass(img, conic, _rim_levels(img, levels, rims, h), h, circular, blur,
                                      opts.local_outside, rims, window, band))
-    points = _one_pass(img, conic, levels, h, circular, blur, window=window, band_px=band)
-    for _ in range(opts.passes - 1):
+    points = _one_pass(img, conic, levels, h, circular, blur, window=window, band_px=band, last=opts.passes == 1)
+    for k in range(1, opts.passes):
         conic = fit_coarse_ellipse(check_count(points).xy)
         # The local level needs the boundary within ~0.3 px: from the second pass on.
-        points = _one_pass(img, conic, levels, h, circular, blur, opts.local_outside, window=window, band_px=band)
+        points = _one_pass(img, conic, levels, h, circular, blur, opts.local_outside, window=window, band_px=band,
+                           last=k == opts.passes - 1)
     return check_count(points)
 
 

@@ -60,10 +60,13 @@ def square_shape_corrections(centres, geo, rho, h, conic, rims, labels):
     return out
 
 
-def square_solution(img, conic, levels, h, circular, blur, local_outside=False, rims=None) -> Solution:
+def square_solution(img, conic, levels, h, circular, blur, local_outside=False, rims=None,
+                    blurred_model=True) -> Solution:
     """One pass with the square windows (the module docstring's model): with
     ``rims`` and ``local_outside`` the back-rim windows on the lit-wall model
-    (:mod:`estimate.edges.moment.wall`)."""
+    (:mod:`estimate.edges.moment.wall`); ``blurred_model`` False solves the
+    exact (unblurred) window model whatever ``blur`` (which still sets the
+    local level's clearance)."""
     centres, geo, labels = window_geometry(img, conic, h, rims)
     rho = model_radius(geo, circular)
     n_pix = (2 * h + 1) ** 2
@@ -92,7 +95,7 @@ def square_solution(img, conic, levels, h, circular, blur, local_outside=False, 
     # the inside, as on a small, blurred or steep hole) locates no edge: drop it
     # rather than pass an infinite area to the solver.
     bad = ~np.isfinite(target)
-    d, ok = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur)
+    d, ok = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur if blurred_model else 0.0)
     ok &= ~bad
     # Edge points whose window holds both sides of the boundary, unambiguously.
     ok &= np.abs(d) <= h - 0.5
