@@ -338,15 +338,17 @@ def gradient_edges(
                       float(np.sqrt(s2_med)), float(per_independent))
 
 
-def estimate_blur_px(image, boundary, *, sigma_px: float = 1.0) -> float:
+def estimate_blur_px(image, boundary, *, sigma_px: float = 1.0, passes: int = 2) -> float:
     """Standard deviation (pixels) of the image's own blur at a blob's edge.
 
     The median width ``s`` of the log-gradient profiles across the edge
-    (:func:`gradient_edges`) is the blur, the filter and the pixel's box in
-    quadrature: ``blur^2 = s^2 - sigma_px^2 - 1/12`` (clipped at 0).
+    (:func:`gradient_edges`, ``passes`` of it) is the blur, the filter and
+    the pixel's box in quadrature: ``blur^2 = s^2 - sigma_px^2 - 1/12``
+    (clipped at 0). The width is settled by the second pass (a third moved
+    the blur by < 1e-5 px on the rendered plates, a second by 0.005 px).
     """
     s = gradient_edges(image, boundary, sigma_px=sigma_px, correct_curvature=False,
-                       measured_noise=False).profile_sigma_px
+                       measured_noise=False, passes=passes).profile_sigma_px
     return float(np.sqrt(max(s * s - sigma_px**2 - 1.0 / 12.0, 0.0)))
 
 
