@@ -29,6 +29,7 @@ import numpy as np
 from scipy import special
 
 from ...forward.conic import Conic
+from ..geometry_kernel import window_ellipse_areas
 from .offsets import exact_window_areas, solve_window_offsets
 
 #: The edge-offset root's tolerance (px) and the iteration cap (bisection
@@ -265,12 +266,9 @@ def window_ellipse_area(conic: Conic, centres: np.ndarray, h: int) -> np.ndarray
     disc and the square to a parallelogram (orientation kept), whose area
     in the disc times ``a b`` is the answer (:func:`polygon_disc_area`)."""
     e = conic.to_ellipse()
-    c, s = np.cos(e.theta), np.sin(e.theta)
-    A = np.array([[c / e.a, s / e.a], [-s / e.b, c / e.b]])
-    k = h + 0.5
-    square = np.array([[-k, -k], [k, -k], [k, k], [-k, k]])  # positive order in (u, v)
-    verts = (np.asarray(centres, float)[:, None, :] + square[None] - (e.cu, e.cv)) @ A.T
-    return polygon_disc_area(verts) * e.a * e.b
+    pts = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 2)
+    # Compiled, window by window (:mod:`estimate.edges.geometry_kernel`).
+    return window_ellipse_areas(e.cu, e.cv, e.a, e.b, e.theta, pts, float(h))
 
 
 def shape_correction(conic: Conic, centres: np.ndarray, d: np.ndarray, normals: np.ndarray, rho: np.ndarray,
