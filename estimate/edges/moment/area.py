@@ -164,10 +164,13 @@ def pixel_disc_area(o: np.ndarray, rho: np.ndarray, blur: float = 0.0) -> np.nda
     return flat.reshape(o.shape[:-1])
 
 
-def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
+def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0,
+                  guess: np.ndarray | None = None, slope_step: float = 0.0):
     """Solve model area(d) = target for the edge offset d (px along the
     normal; the area is monotone increasing in d); returns d and a mask of
-    windows whose target lies in the model's range.
+    windows whose target lies in the model's range (and, with ``slope_step``
+    > 0, the exact model's slope at d by central differences of that step);
+    ``guess`` (M,) optional starts (the coarse boundary's offsets).
 
     Bracketed Illinois (modified regula falsi) rather than bisection: the area
     is C1 in d (its derivative is the boundary's chord inside the window), so
@@ -178,7 +181,7 @@ def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: i
     blurred model from a bracket around the exact one's root, 3x less time
     than this module's numpy models, the same roots to 1e-10 px).
     """
-    return solve_window_offsets(target, normals, rho, h, blur)
+    return solve_window_offsets(target, normals, rho, h, blur, guess, slope_step)
 
 
 def solve_bracketed(residual, lo: np.ndarray, hi: np.ndarray):

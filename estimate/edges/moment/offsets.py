@@ -189,20 +189,24 @@ def _secant(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, x0, f0, slope, 
 
 
 @numba.njit(cache=True)
-def _solve_one(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, full):
+def _solve_one(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, full, guess):
     """(d, ok) of one window: the exact model's root, then with a blur the
-    blurred model's from it (module docstring)."""
+    blurred model's from it (module docstring); ``guess`` (NaN: none) the
+    exact root's start."""
     # The disc lies beyond the window at d = -full: area 0.
     f_lo = -target
     f_hi = _exact_area(full, nx, ny, rho, e) - target
     exact_ok = f_lo < 0 and f_hi > 0
     d0, slope = 0.0, 0.0
     if exact_ok:
-        # From the straight edge through the window's centre (area N / 2,
-        # slope its chord 2 e / max |n|), secant steps: ~5 evaluations where
-        # the bracketed Illinois took ~10.
+        # Secant steps from the guess (the coarse boundary's own offset), or
+        # from the straight edge through the window's centre (area N / 2),
+        # with the slope of a straight edge's chord 2 e / max |n|: ~3-5
+        # evaluations where the bracketed Illinois took ~10.
         chord = 2.0 * e / max(abs(nx), abs(ny))
-        guess = min(max((target - 2.0 * e * e) / chord, -full), full)
+        if not (abs(guess) < full):
+            guess = (target - 2.0 * e * e) / chord
+        guess = min(max(guess, -full), full)
         f_guess = _exact_area(guess, nx, ny, rho, e) - target
         d0, slope, conv = _secant(target, nx, ny, rho, e, 0.0, gx, gw, bx_cache, cached, guess, f_guess, chord,
                                   -full, full)
@@ -247,20 +251,25 @@ def _solve_one(target, nx, ny, rho, e, s, gx, gw, bx_cache, cached, full):
 
 
 @numba.njit(cache=True)
-def _solve_all(target, normals, rho, h, blur, gx, gw):
+def _solve_all(target, normals, rho, h, blur, gx, gw, guess, slope_step):
     n = target.size
     d = np.zeros(n)
     ok = np.zeros(n, np.bool_)
+    slope = np.zeros(n)
     e = h + 0.5
     full = (h + 1.0) * math.sqrt(2.0)
     bx_cache = np.empty(gx.size)
     cached = np.zeros(1, np.int64)
     for i in range(n):
-        di, oki = _solve_one(target[i], normals[i, 0], normals[i, 1], rho[i], e, blur, gx, gw, bx_cache, cached,
-                             full)
+        nx, ny = normals[i, 0], normals[i, 1]
+        di, oki = _solve_one(target[i], nx, ny, rho[i], e, blur, gx, gw, bx_cache, cached, full, guess[i])
         # Outside the model's range, the bracket's middle (as the numpy solver).
         d[i], ok[i] = (di, True) if oki else (0.0, False)
-    return d, ok
+        if slope_step > 0:
+            # The exact model's slope there, by central differences.
+            slope[i] = (_exact_area(d[i] + slope_step, nx, ny, rho[i], e)
+                        - _exact_area(d[i] - slope_step, nx, ny, rho[i], e)) / (2.0 * slope_step)
+    return d, ok, slope
 
 
 @numba.njit(cache=True)
@@ -280,16 +289,22 @@ def exact_window_areas(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: i
     return _exact_areas(d, normals, rho, h + 0.5)
 
 
-def solve_window_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
+def solve_window_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0,
+                         guess: np.ndarray | None = None, slope_step: float = 0.0):
     """Edge offsets ``d`` (M,) (px along the normals (M, 2)) that solve the
     square window's model ``area(d) = target`` (M,) for windows of
     half-width ``h`` on discs of radius ``rho`` (M,), exact or blurred by
     ``blur`` (px), and the mask (M,) of windows whose target lies in the
-    model's range (module docstring)."""
+    model's range (module docstring); ``guess`` (M,) a start for each root
+    (the roots are the same to :data:`ROOT_TOL_PX` from any). With
+    ``slope_step`` > 0 also the exact model's slope ``dA/dd`` (M,) at the
+    roots, by central differences of that step."""
     target = np.ascontiguousarray(target, dtype=np.float64)
     normals = np.ascontiguousarray(normals, dtype=np.float64).reshape(-1, 2)
     rho = np.ascontiguousarray(np.broadcast_to(np.asarray(rho, dtype=np.float64), target.shape))
-    return _solve_all(target, normals, rho, int(h), float(blur), _GL_X, _GL_W)
+    guess = np.full(target.shape, np.nan) if guess is None else np.ascontiguousarray(guess, dtype=np.float64)
+    d, ok, slope = _solve_all(target, normals, rho, int(h), float(blur), _GL_X, _GL_W, guess, float(slope_step))
+    return (d, ok, slope) if slope_step > 0 else (d, ok)
 
 
 __all__ = ["solve_window_offsets", "exact_window_areas", "ROOT_TOL_PX", "MAX_ROOT_STEPS", "PSI_TAIL"]

@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .area import area_ratio, model_area, shape_correction, solve_offsets, window_sums
+from .area import area_ratio, shape_correction, solve_offsets, window_sums
 from .solution import LOCAL_CLEARANCE_PX, MIN_LOCAL_PIXELS, Solution, common_gains, model_radius, window_geometry
 from .wall import wall_model
+
+#: Step (px) of the central differences of the model's slope ``dA/dd``.
+SLOPE_STEP_PX = 1e-3
 
 
 def window_pixels(image: np.ndarray, centres: np.ndarray, h: int):
@@ -95,12 +98,14 @@ def square_solution(img, conic, levels, h, circular, blur, local_outside=False, 
     # the inside, as on a small, blurred or steep hole) locates no edge: drop it
     # rather than pass an infinite area to the solver.
     bad = ~np.isfinite(target)
-    d, ok = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur if blurred_model else 0.0)
+    # From the coarse boundary's own offsets; with the model's slope there
+    # (central differences of 1e-3 px, of the exact model).
+    d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
+    d, ok, slope = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur if blurred_model else 0.0,
+                                 guess=d0, slope_step=SLOPE_STEP_PX)
     ok &= ~bad
     # Edge points whose window holds both sides of the boundary, unambiguously.
     ok &= np.abs(d) <= h - 0.5
-    eps = 1e-3
-    slope = (model_area(d + eps, geo.normals, rho, h) - model_area(d - eps, geo.normals, rho, h)) / (2 * eps)
     a_in = np.clip(target, 0, n_pix)
     # Window sum minus N L_out: the pixels' own noise, and (local level) the
     # level's, which the (N - M_out) pixels not used to estimate it share.
