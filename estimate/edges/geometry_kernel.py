@@ -21,32 +21,40 @@ import numpy as np
 
 
 @numba.njit(cache=True)
+def foot_on_ellipse(cu, cv, a, b, c, s, px, py, iterations):
+    """Foot point (fx, fy), outward unit normal (nx, ny) and radius of
+    curvature of the point (px, py) on the ellipse (cu, cv, a, b) with major
+    axis (c, s) = (cos theta, sin theta): Newton's method on the parametric
+    angle, ``iterations`` steps."""
+    du, dv = px - cu, py - cv
+    x, y = c * du + s * dv, -s * du + c * dv
+    t = math.atan2(a * y, b * x)
+    for _ in range(iterations):
+        ct, st = math.cos(t), math.sin(t)
+        # f(t) = derivative of the squared distance / 2
+        f = (a * ct - x) * (-a * st) + (b * st - y) * (b * ct)
+        fp = (b * b - a * a) * (ct * ct - st * st) + x * a * ct + y * b * st
+        t = t - f / (fp if abs(fp) > 1e-12 else 1e-12)
+    ct, st = math.cos(t), math.sin(t)
+    ex, ey = a * ct, b * st
+    nx, ny = b * ct, a * st  # outward normal of the ellipse in its own frame
+    nn = math.hypot(nx, ny)
+    nx, ny = nx / nn, ny / nn
+    return (cu + c * ex - s * ey, cv + s * ex + c * ey, c * nx - s * ny, s * nx + c * ny,
+            (a * a * st * st + b * b * ct * ct) ** 1.5 / (a * b))
+
+
+@numba.njit(cache=True)
 def local_geometry(cu, cv, a, b, theta, points, iterations):
     """Foot points (N, 2), outward unit normals (N, 2) and radii of curvature
-    (N,) on the ellipse (cu, cv, a, b, theta) of the points (N, 2): Newton's
-    method on the parametric angle, ``iterations`` steps
-    (:func:`estimate.edges.geometry.ellipse_local_geometry`)."""
+    (N,) on the ellipse (cu, cv, a, b, theta) of the points (N, 2)
+    (:func:`foot_on_ellipse`; :func:`estimate.edges.geometry.ellipse_local_geometry`)."""
     n = points.shape[0]
     foot, normals, radius = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
     c, s = math.cos(theta), math.sin(theta)
     for i in range(n):
-        du, dv = points[i, 0] - cu, points[i, 1] - cv
-        x, y = c * du + s * dv, -s * du + c * dv
-        t = math.atan2(a * y, b * x)
-        for _ in range(iterations):
-            ct, st = math.cos(t), math.sin(t)
-            # f(t) = derivative of the squared distance / 2
-            f = (a * ct - x) * (-a * st) + (b * st - y) * (b * ct)
-            fp = (b * b - a * a) * (ct * ct - st * st) + x * a * ct + y * b * st
-            t = t - f / (fp if abs(fp) > 1e-12 else 1e-12)
-        ct, st = math.cos(t), math.sin(t)
-        fx, fy = a * ct, b * st
-        nx, ny = b * ct, a * st  # outward normal of the ellipse in its own frame
-        nn = math.hypot(nx, ny)
-        nx, ny = nx / nn, ny / nn
-        foot[i, 0], foot[i, 1] = cu + c * fx - s * fy, cv + s * fx + c * fy
-        normals[i, 0], normals[i, 1] = c * nx - s * ny, s * nx + c * ny
-        radius[i] = (a * a * st * st + b * b * ct * ct) ** 1.5 / (a * b)
+        fx, fy, nx, ny, r = foot_on_ellipse(cu, cv, a, b, c, s, points[i, 0], points[i, 1], iterations)
+        foot[i, 0], foot[i, 1], normals[i, 0], normals[i, 1], radius[i] = fx, fy, nx, ny, r
     return foot, normals, radius
 
 
@@ -75,28 +83,33 @@ def _edge_in_disc(px, py, qx, qy):
 
 
 @numba.njit(cache=True)
-def window_ellipse_areas(cu, cv, a, b, theta, centres, h):
-    """Exact area (px^2) of the windows of half-width ``h`` around the pixel
-    centres (M, 2) inside the ellipse (cu, cv, a, b, theta): the square mapped
-    to the unit disc's frame, a parallelogram, clipped against the disc
-    (:func:`estimate.edges.moment.area.window_ellipse_area`)."""
-    c, s = math.cos(theta), math.sin(theta)
+def window_area(cu, cv, a, b, c, s, px, py, h):
+    """Exact area (px^2) of the window of half-width ``h`` around (px, py)
+    inside the ellipse (cu, cv, a, b) with major axis (c, s): the square
+    mapped to the unit disc's frame, a parallelogram, clipped against the
+    disc (:func:`estimate.edges.moment.area.window_ellipse_area`)."""
     a00, a01, a10, a11 = c / a, s / a, -s / b, c / b
     k = h + 0.5
-    sq = ((-k, -k), (k, -k), (k, k), (-k, k))  # positive order in (u, v)
+    vx0, vy0 = a00 * (px - k - cu) + a01 * (py - k - cv), a10 * (px - k - cu) + a11 * (py - k - cv)
+    vx1, vy1 = a00 * (px + k - cu) + a01 * (py - k - cv), a10 * (px + k - cu) + a11 * (py - k - cv)
+    vx2, vy2 = a00 * (px + k - cu) + a01 * (py + k - cv), a10 * (px + k - cu) + a11 * (py + k - cv)
+    vx3, vy3 = a00 * (px - k - cu) + a01 * (py + k - cv), a10 * (px - k - cu) + a11 * (py + k - cv)
+    area = _edge_in_disc(vx0, vy0, vx1, vy1)  # positive order in (u, v)
+    area += _edge_in_disc(vx1, vy1, vx2, vy2)
+    area += _edge_in_disc(vx2, vy2, vx3, vy3)
+    area += _edge_in_disc(vx3, vy3, vx0, vy0)
+    return area * a * b
+
+
+@numba.njit(cache=True)
+def window_ellipse_areas(cu, cv, a, b, theta, centres, h):
+    """Exact area (px^2) of the windows of half-width ``h`` around the pixel
+    centres (M, 2) inside the ellipse (cu, cv, a, b, theta) (:func:`window_area`)."""
+    c, s = math.cos(theta), math.sin(theta)
     out = np.empty(centres.shape[0])
-    vx, vy = np.empty(4), np.empty(4)
     for i in range(centres.shape[0]):
-        for j in range(4):
-            du, dv = centres[i, 0] + sq[j][0] - cu, centres[i, 1] + sq[j][1] - cv
-            vx[j] = a00 * du + a01 * dv
-            vy[j] = a10 * du + a11 * dv
-        area = 0.0
-        for j in range(4):
-            jn = (j + 1) % 4
-            area += _edge_in_disc(vx[j], vy[j], vx[jn], vy[jn])
-        out[i] = area * a * b
+        out[i] = window_area(cu, cv, a, b, c, s, centres[i, 0], centres[i, 1], h)
     return out
 
 
-__all__ = ["local_geometry", "window_ellipse_areas"]
+__all__ = ["foot_on_ellipse", "local_geometry", "window_area", "window_ellipse_areas"]

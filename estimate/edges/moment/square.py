@@ -8,7 +8,7 @@ L_out)``, and the edge offset ``d`` along the normal solves
 inside the coarse ellipse (or its rim) minus the disc's
 (:func:`square_shape_corrections`). With ``local_outside`` each window takes
 its outside level from its own pixels clearly outside the boundary
-(:func:`local_outside_levels`); on a thick plate's back-rim arc the lit-wall
+(:func:`estimate.edges.moment.window_kernel.window_terms`); on a thick plate's back-rim arc the lit-wall
 model replaces it (:mod:`estimate.edges.moment.wall`). The noise of the sum,
 mapped by the model's slope, is each point's sigma; the level errors common
 to all points are :func:`estimate.edges.moment.solution.common_gains`.
@@ -18,34 +18,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .area import area_ratio, shape_correction, solve_offsets, window_sums
+from .area import area_ratio, shape_correction, solve_offsets
 from .solution import LOCAL_CLEARANCE_PX, MIN_LOCAL_PIXELS, Solution, common_gains, model_radius, window_geometry
 from .wall import wall_model
+from .window_kernel import window_terms
 
 #: Step (px) of the central differences of the model's slope ``dA/dd``.
 SLOPE_STEP_PX = 1e-3
-
-
-def window_pixels(image: np.ndarray, centres: np.ndarray, h: int):
-    """Values (M, P) of the window's pixels and their offsets (P, 2) from its centre."""
-    k = np.arange(-h, h + 1)
-    dv, du = np.meshgrid(k, k, indexing="ij")
-    off = np.column_stack([du.ravel(), dv.ravel()])
-    vals = image[centres[:, 1:2] + off[:, 1], centres[:, 0:1] + off[:, 0]]
-    return vals, off.astype(np.float64)
-
-
-def local_outside_levels(img, centres, d0, normals, rho, h, clearance):
-    """Mean grey level ``L_loc`` (M,) and count ``M_out`` (M,) of each window's
-    pixels whose centre lies more than ``clearance`` px outside the window's
-    osculating circle (the coarse boundary, offset ``d0`` along ``normals``)."""
-    vals, off = window_pixels(img, centres, h)
-    o = (d0 - rho)[:, None] * normals  # disc centre relative to the window centre
-    dist = np.linalg.norm(off[None] - o[:, None], axis=2) - rho[:, None]
-    outer = dist > clearance
-    count = outer.sum(axis=1)
-    level = np.where(count > 0, np.sum(vals * outer, axis=1) / np.maximum(count, 1), np.nan)
-    return level, count
 
 
 def square_shape_corrections(centres, geo, rho, h, conic, rims, labels):
@@ -75,14 +54,15 @@ def square_solution(img, conic, levels, h, circular, blur, local_outside=False, 
     n_pix = (2 * h + 1) ** 2
     out_level = np.full(len(centres), levels.outside)
     n_out = np.zeros(len(centres))
+    d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
+    # Window sums and local outside levels, compiled (:mod:`estimate.edges.moment.window_kernel`).
+    sums, loc, cnt = window_terms(img, np.ascontiguousarray(centres, dtype=np.int64), d0, geo.normals, rho, int(h),
+                                  LOCAL_CLEARANCE_PX + 3 * blur, bool(local_outside))
     if local_outside:
-        d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
-        loc, cnt = local_outside_levels(img, centres, d0, geo.normals, rho, h, LOCAL_CLEARANCE_PX + 3 * blur)
         use = cnt >= MIN_LOCAL_PIXELS
         out_level = np.where(use, loc, out_level)
         n_out = np.where(use, cnt, 0)
     contrast = levels.inside - out_level
-    sums = window_sums(img, centres, h)
     target = area_ratio(sums - n_pix * out_level, contrast)
     wall = wall_model(img, sums, centres, labels, rims, levels, h) if rims is not None and local_outside else None
     on_wall = np.zeros(len(centres), bool) if wall is None else wall.on_wall
@@ -100,7 +80,6 @@ def square_solution(img, conic, levels, h, circular, blur, local_outside=False, 
     bad = ~np.isfinite(target)
     # From the coarse boundary's own offsets; with the model's slope there
     # (central differences of 1e-3 px, of the exact model).
-    d0 = np.sum((geo.foot - centres) * geo.normals, axis=1)
     d, ok, slope = solve_offsets(np.where(bad, 0.0, target), geo.normals, rho, h, blur if blurred_model else 0.0,
                                  guess=d0, slope_step=SLOPE_STEP_PX)
     ok &= ~bad
@@ -119,4 +98,4 @@ def square_solution(img, conic, levels, h, circular, blur, local_outside=False, 
     return Solution(centres, geo, d, ok, sigma, gains, level_sigmas, on_wall)
 
 
-__all__ = ["square_solution", "square_shape_corrections", "local_outside_levels", "window_pixels"]
+__all__ = ["square_solution", "square_shape_corrections", "SLOPE_STEP_PX"]

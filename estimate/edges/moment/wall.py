@@ -55,10 +55,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...forward.conic import conic_values
-from ..geometry import RimPair, ellipse_local_geometry
-from ..levels import first_order_distance
+from ..geometry import RimPair
 from .area import area_ratio, window_ellipse_area, window_sums
+from .window_kernel import wall_coverages
 
 #: Wall pixels: centres at least this far (px, a pixel's half-diagonal plus
 #: margin for the rims' error) outside the back rim.
@@ -143,21 +142,14 @@ def wall_coverage(shape: tuple[int, int], rims: RimPair, box: tuple[int, int, in
     u0, u1, v0, v1 = max(u0, bu0), min(u1, bu1), max(v0, bv0), min(v1, bv1)
     if u1 <= u0 or v1 <= v0:
         return cov
-    vv, uu = np.mgrid[v0:v1, u0:u1]
-    pts = np.column_stack([uu.ravel(), vv.ravel()]).astype(np.float64)
-    # Only pixels outside the back rim and near the front rim can be wall
-    # (a coverage of MIN_WALL_COVERAGE puts the centre within 0.71 px of it):
-    # the rest keep 0 without the nearest-point iteration (10x fewer pixels).
-    cand = np.flatnonzero((conic_values(rims.back.matrix, pts) > 0)
-                          & (first_order_distance(rims.front, pts) < CANDIDATE_PX))
+    # Compiled, pixel by pixel (:func:`estimate.edges.moment.window_kernel.wall_coverages`):
+    # only pixels outside the back rim and near the front rim can be wall (a
+    # coverage of MIN_WALL_COVERAGE puts the centre within 0.71 px of it).
     # Outside the back rim's image the nearest-point iteration is well posed
     # (no evolute there); the front rim's coverage is exact.
-    gb = ellipse_local_geometry(rims.back, pts[cand])
-    clear = cand[np.sum((pts[cand] - gb.foot) * gb.normals, axis=1) > WALL_CLEARANCE_PX]
-    c = np.zeros(len(pts))
-    c[clear] = window_ellipse_area(rims.front, pts[clear], 0)
-    c[c < MIN_WALL_COVERAGE] = 0.0
-    cov.values[v0 - bv0:v1 - bv0, u0 - bu0:u1 - bu0] = c.reshape(v1 - v0, u1 - u0)
+    cov.values[v0 - bv0:v1 - bv0, u0 - bu0:u1 - bu0] = wall_coverages(
+        u0, v0, u1, v1, np.array(e, dtype=np.float64), np.array(rims.back.to_ellipse(), dtype=np.float64),
+        np.ascontiguousarray(rims.back.matrix, dtype=np.float64), WALL_CLEARANCE_PX, CANDIDATE_PX, MIN_WALL_COVERAGE)
     return cov
 
 
