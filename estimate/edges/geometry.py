@@ -113,9 +113,16 @@ def aperture_boundary_pixels(rims: RimPair, shape: tuple[int, int], margin: int)
     """Distinct pixel centres (M, 2) nearest to the aperture's boundary: the
     pixels nearest either rim whose distance to the aperture is under 0.75 px
     (a pixel's half-diagonal, so the boundary's pixels all stay)."""
+    return aperture_boundary_geometry(rims, shape, margin)[0]
+
+
+def aperture_boundary_geometry(rims: RimPair, shape: tuple[int, int], margin: int):
+    """:func:`aperture_boundary_pixels` (M, 2) with their
+    :func:`aperture_local_geometry` (geometry and labels), computed once."""
     pix = unique_pixels(np.concatenate([boundary_pixels(c, shape, margin) for c in rims]))
-    _, d, _ = aperture_local_geometry(rims, pix.astype(np.float64))
-    return pix[np.abs(d) <= 0.75]
+    geo, d, labels = aperture_local_geometry(rims, pix.astype(np.float64))
+    keep = np.abs(d) <= 0.75
+    return pix[keep], LocalGeometry(*(x[keep] for x in geo)), labels[keep]
 
 
 def boundary_pixels(conic: Conic, shape: tuple[int, int], margin: int) -> np.ndarray:
@@ -157,4 +164,5 @@ def fit_coarse_ellipse(xy: np.ndarray) -> Conic:
 
 
 __all__ = ["LocalGeometry", "RimPair", "coarse_conic", "ellipse_local_geometry", "aperture_local_geometry",
-           "aperture_boundary_pixels", "boundary_pixels", "unique_pixels", "fit_coarse_ellipse"]
+           "aperture_boundary_pixels", "aperture_boundary_geometry", "boundary_pixels", "unique_pixels",
+           "fit_coarse_ellipse"]

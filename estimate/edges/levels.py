@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ImageError
 from ..forward.conic import Conic
+from .levels_kernel import band_values
 
 #: Half-width of :func:`clipped_level`'s clip window, in standard deviations
 #: (a Gaussian loses 6e-5 of its mass and 0.2 % of its sd beyond it).
@@ -120,13 +121,10 @@ def band_pixels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: floa
     h, w = image.shape
     u0, u1 = max(int(e.cu - r), 0), min(int(e.cu + r) + 1, w)
     v0, v1 = max(int(e.cv - r), 0), min(int(e.cv + r) + 1, h)
-    vv, uu = np.mgrid[v0:v1, u0:u1]
-    dist = _first_order_distance(e, uu.ravel().astype(np.float64), vv.ravel().astype(np.float64))
-    vals = image[v0:v1, u0:u1].ravel()
     inner_in = min(inner_px, 0.5 * e.b)  # a small blob: its central pixels
-    ins = vals[(dist <= -inner_in) & (dist >= -outer_px)]
-    out = vals[(dist >= inner_px) & (dist <= outer_px)]
-    return ins, out
+    # Compiled, pixel by pixel (:mod:`estimate.edges.levels_kernel`).
+    return band_values(np.ascontiguousarray(image, dtype=np.float64), u0, u1, v0, v1, e.cu, e.cv, e.a, e.b,
+                       e.theta, float(inner_in), float(inner_px), float(outer_px))
 
 
 def blob_levels(image: np.ndarray, conic: Conic, inner_px: float, outer_px: float) -> Levels:

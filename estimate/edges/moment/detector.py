@@ -107,7 +107,8 @@ def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=N
         sol = band_solution(img, conic, levels, h, circular, blur, local_outside, rims, band_px, window == "matched")
     xy = sol.centres + sol.d[:, None] * sol.geo.normals
     ok = sol.ok
-    arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
+    ring = conic.boundary_points(720)
+    arc = np.hypot(*np.diff(ring, axis=0, append=ring[:1]).T).sum()
     per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(sol.centres) / arc
     return EdgePoints(
         xy[ok], sol.geo.normals[ok], sol.sigma[ok], "moment",

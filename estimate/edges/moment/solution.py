@@ -19,8 +19,7 @@ import numpy as np
 from ..geometry import (
     LocalGeometry,
     RimPair,
-    aperture_boundary_pixels,
-    aperture_local_geometry,
+    aperture_boundary_geometry,
     boundary_pixels,
     ellipse_local_geometry,
 )
@@ -58,9 +57,7 @@ def window_geometry(img: np.ndarray, conic, h: int, rims: RimPair | None):
     if rims is None:
         centres = boundary_pixels(conic, img.shape, margin=h + 1)
         return centres, ellipse_local_geometry(conic, centres.astype(np.float64)), None
-    centres = aperture_boundary_pixels(rims, img.shape, margin=h + 1)
-    geo, _, labels = aperture_local_geometry(rims, centres.astype(np.float64))
-    return centres, geo, labels
+    return aperture_boundary_geometry(rims, img.shape, margin=h + 1)
 
 
 def model_radius(geo: LocalGeometry, circular: bool) -> np.ndarray:
