@@ -32,12 +32,14 @@ import numpy as np
 
 from ..edges.geometry import RimPair, fit_coarse_ellipse
 from ..edges.gradient.detector import estimate_blur_px
+from ..edges.image import checked_image
 from ..edges.options import DetectorOptions, GradientOptions, MomentOptions, detector_options
 from ..edges.points import EdgePoints
 from ..errors import DegenerateConicError, EstimateError
 from ..forward.distortion import distort_pixels, undistort_pixels
 from ..forward.geometry import Circle
-from ..forward.projection import project_circle
+from ..forward.conic import Conic
+from ..forward.projection import project_circles
 from ..thick.aperture import aperture_corners
 
 #: Detections on a thick plate that take their geometry from the previous
@@ -69,9 +71,10 @@ def image_edge_options(image: np.ndarray, blobs: Sequence, detector: str, thickn
         options.setdefault("local_outside", thickness_mm > 0)
         if "blur_px" not in options:
             blurs = []
+            img = checked_image(image)  # validated once for the holes' detections
             for b in blobs[:BLUR_HOLES]:
                 try:
-                    blurs.append(estimate_blur_px(image, b))
+                    blurs.append(estimate_blur_px(img, b))
                 except EstimateError:
                     continue
             options["blur_px"] = float(np.median(blurs)) if blurs else 0.0
@@ -93,10 +96,20 @@ def rim_images(front: Circle, back: Circle | None, K: np.ndarray, coeffs, sample
     front rim."""
     coeffs = np.asarray(coeffs, dtype=np.float64)
     rims = []
-    for circle in (front,) if back is None else (front, back):
-        pts = project_circle(circle, K).boundary_points(samples)
+    for conic in pinhole_rims(front, back, K):
+        pts = conic.boundary_points(samples)
         rims.append(fit_coarse_ellipse(distort_pixels(pts, K, coeffs) if np.any(coeffs != 0) else pts))
     return RimPair(rims[0], rims[-1])
+
+
+def pinhole_rims(front: Circle, back: Circle | None, K: np.ndarray) -> tuple[Conic, ...]:
+    """The exact pinhole images of a hole's rims (one conic for a thin plate's
+    ``back=None``), projected together (:func:`estimate.project_circles`:
+    one call's checks for both)."""
+    circles = (front,) if back is None else (front, back)
+    Q = project_circles(np.array([c.center for c in circles]), np.array([c.normal for c in circles]),
+                        np.array([c.radius for c in circles]), K)
+    return tuple(Conic(q) for q in Q)
 
 
 def corner_mask(points: np.ndarray, rims: RimPair, radius_px: float) -> np.ndarray:
@@ -121,4 +134,5 @@ def undistort_edges(edges: EdgePoints, K: np.ndarray, coeffs: np.ndarray) -> np.
 
 
 __all__ = ["RIM_PASSES", "BLUR_HOLES", "RIM_SAMPLES", "image_edge_options", "support_radius_px", "rim_images",
+           "pinhole_rims",
            "corner_mask", "undistort_edges"]

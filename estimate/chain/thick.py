@@ -11,13 +11,13 @@ from dataclasses import replace
 import numpy as np
 
 from ..edges.geometry import RimPair
+from ..edges.image import checked_image
 from ..edges.subpixel import subpixel_edges
 from ..errors import EstimateError
 from ..forward.geometry import Circle
-from ..forward.projection import project_circle
 from ..solver.coplanar import select_coplanar
 from ..thick.pose import TwoRimFit, fit_two_rim_pose
-from .recipe import RIM_PASSES, corner_mask, rim_images, support_radius_px, undistort_edges
+from .recipe import RIM_PASSES, corner_mask, pinhole_rims, rim_images, support_radius_px, undistort_edges
 from .results import MeasureFailure, Measurement, effective_sigma_px
 
 
@@ -33,7 +33,7 @@ def thick_pose(und, K, r, t, sigma, radius_px, initial=None) -> tuple[TwoRimFit,
     aperture's corners (:func:`estimate.chain.recipe.corner_mask`); and
     which points (N,) it used."""
     two = fit_two_rim_pose(und, K, r, t, initial, sigma_px=sigma)
-    used = corner_mask(und, RimPair(project_circle(two.front, K), project_circle(two.back, K)), radius_px)
+    used = corner_mask(und, RimPair(*pinhole_rims(two.front, two.back, K)), radius_px)
     if np.count_nonzero(used) < len(und):
         two = fit_two_rim_pose(und[used], K, r, t, two.front, sigma_px=sigma)
     return two, used
@@ -116,6 +116,7 @@ def choose_thick_branches(ms, image, K, coeffs, r, t, detector, options, failure
     it within the limit, or fits much worse, it is kept, flagged in
     ``Measurement.rejected`` and left out of :func:`plate_normal`.
     """
+    image = checked_image(image)  # validated once for every hole's rim passes
     # Only holes with both branches vote: one with a single branch would drag
     # the choice to its side whichever that is (the plate's wrong branches are
     # nearly parallel too); its own branch is then tested as an outlier below.

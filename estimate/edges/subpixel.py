@@ -43,8 +43,10 @@ def subpixel_edges(
 
     Parameters
     ----------
-    image : (H, W) array
-        Grey-level image (any real dtype), pixel ``[v, u]``.
+    image : (H, W) array or CheckedImage
+        Grey-level image (any real dtype), pixel ``[v, u]``; a
+        :class:`estimate.edges.image.CheckedImage` (validated once for
+        several detections) is taken as it is.
     boundary : Blob, Ellipse or Conic
         Coarse boundary of the blob, within about a pixel of the true edge
         (a ``Blob`` from :func:`estimate.detect_holes` carries one).

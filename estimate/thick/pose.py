@@ -114,6 +114,7 @@ class _Solution(NamedTuple):
     n_iter: int
     n_nfev: int
     converged: bool
+    jacobian: np.ndarray  # of the residuals (the kept points') at x
 
 
 def _check_arcs(labels: np.ndarray, n_params: int, estimate_t: bool) -> None:
@@ -137,17 +138,17 @@ def _check_arcs(labels: np.ndarray, n_params: int, estimate_t: bool) -> None:
 def _solve(pts, Kinv, radius, start: Circle, thickness, estimate_t, margin, distance) -> _Solution:
     """One start's fit: the module docstring's alternation, compiled
     (:func:`estimate.thick.solve_kernel.solve_from`)."""
-    x, chart, labels = np.empty(6 if estimate_t else 5), np.empty((3, 3)), np.empty(len(pts), np.int8)
-    status, outer, nfev, ok = solve_from(
+    P = 6 if estimate_t else 5
+    x, chart, labels = np.empty(P), np.empty((3, 3)), np.empty(len(pts), np.int8)
+    r, J = np.empty(len(pts)), np.empty((len(pts), P))
+    status, outer, nfev, ok, n_kept = solve_from(
         pts, Kinv, float(radius), np.asarray(start.center, dtype=np.float64),
         np.asarray(start.normal, dtype=np.float64), float(thickness), bool(estimate_t), float(margin),
-        distance == "orthogonal", x, chart, labels)
+        distance == "orthogonal", x, chart, labels, r, J)
     if status != OK:
         _raise_for(status, labels, len(x))
     pose_chart = PoseChart(chart[0], chart[1], chart[2], thickness, estimate_t)
-    keep = labels != DROPPED
-    r, _ = rim_residuals(x, pts[keep], labels[keep], pose_chart, radius, Kinv, distance)
-    return _Solution(x, pose_chart, labels, r, int(outer), int(nfev), bool(ok))
+    return _Solution(x, pose_chart, labels, r[:n_kept], int(outer), int(nfev), bool(ok), J[:n_kept])
 
 
 def _raise_for(status: int, labels: np.ndarray, n_params: int) -> None:
@@ -304,8 +305,8 @@ def two_rim_fit_at(points, K, radius_mm: float, thickness_mm: float, circle: Cir
                            "sampson")
     _check_arcs(labels, len(x), False)
     keep = labels != DROPPED
-    r, _ = rim_residuals(x, pts[keep], labels[keep], chart, radius, Kinv, distance)
-    sol = _Solution(x, chart, labels, r, 0, 0, True)
+    r, J = rim_residuals(x, pts[keep], labels[keep], chart, radius, Kinv, distance)
+    sol = _Solution(x, chart, labels, r, 0, 0, True, J)
     return _result(sol, None, [float(np.sqrt(np.mean(r**2)))], [0], pts, Kinv, radius, sigma, distance)
 
 
@@ -316,8 +317,7 @@ def _circles(sol: _Solution, radius: float) -> tuple[Circle, Circle]:
 
 
 def _result(best, other, rms, order, pts, Kinv, radius, sigma, distance) -> TwoRimFit:
-    keep = best.labels != DROPPED
-    _, J = rim_residuals(best.x, pts[keep], best.labels[keep], best.chart, radius, Kinv, distance)
+    J = best.jacobian
     m, P = J.shape
     s2 = sigma**2 if sigma is not None else float(best.residuals @ best.residuals) / max(m - P, 1)
     # Pseudo-inverse guards an exactly face-on, thickness-0 view, where no parameter is lost

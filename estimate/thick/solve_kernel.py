@@ -316,12 +316,15 @@ def _kept(pts, labels):
 
 
 @numba.njit(cache=True)
-def solve_from(pts, Kinv, radius, c_start, n_start, thickness, estimate_t, margin, orthogonal, x, chart, labels):
+def solve_from(pts, Kinv, radius, c_start, n_start, thickness, estimate_t, margin, orthogonal, x, chart, labels,
+               r, J):
     """One start of the two-rim fit (module docstring), into ``x`` (P,) the
-    parameters, ``chart`` (3, 3) its rows (n0, u, v) and ``labels`` (N,).
-    Returns (status, re-assignments, evaluations, converged): status
-    :data:`OK` or why it failed; converged: every solve converged and the
-    assignment settled (one exit: numba compiles each return's tuple)."""
+    parameters, ``chart`` (3, 3) its rows (n0, u, v), ``labels`` (N,), and
+    the kept points' residuals and Jacobian there into the first rows of
+    ``r`` (N,) and ``J`` (N, P). Returns (status, re-assignments,
+    evaluations, converged, kept points): status :data:`OK` or why it
+    failed; converged: every solve converged and the assignment settled
+    (one exit: numba compiles each return's tuple)."""
     n0, u, v = plane_basis_of(n_start)
     P = x.size
     for k in range(P):
@@ -370,7 +373,18 @@ def solve_from(pts, Kinv, radius, c_start, n_start, thickness, estimate_t, margi
         ok = ok and st > 0
     for k in range(3):
         chart[0, k], chart[1, k], chart[2, k] = n0[k], u[k], v[k]
-    return status, outer, nfev, ok and settled
+    n_kept = 0
+    if status == OK:
+        kp, kl = _kept(pts, labels)
+        n_kept = kp.shape[0]
+        rk, Jk = np.empty(n_kept), np.empty((n_kept, P))
+        if not rim_residuals_into(x, kp, kl, n0, u, v, thickness, estimate_t, radius, Kinv, orthogonal, rk, Jk):
+            status = NOT_ELLIPSE
+        for i in range(n_kept):
+            r[i] = rk[i]
+            for k in range(P):
+                J[i, k] = Jk[i, k]
+    return status, outer, nfev, ok and settled, n_kept
 
 
 @numba.njit(cache=True)

@@ -69,8 +69,8 @@ import numpy as np
 from scipy import ndimage
 
 from ...errors import InvalidInputError
-from ...validate import as_image
 from ..geometry import RimPair, aperture_local_geometry, coarse_conic, ellipse_local_geometry, fit_coarse_ellipse
+from ..image import image_pixels
 from ..levels import blob_levels
 from ..options import DEFAULT_SIGMA_PX, GradientOptions, detector_options
 from ..points import EdgePoints, check_count
@@ -228,8 +228,9 @@ def gradient_edges(
 
     Parameters
     ----------
-    image : (H, W) array
-        Grey-level image.
+    image : (H, W) array or CheckedImage
+        Grey-level image (a :class:`estimate.edges.image.CheckedImage`: one
+        validated once for several detections).
     boundary : Blob, Ellipse or Conic
         Coarse boundary, within ``band_px - 1`` pixels of the edge.
     options : GradientOptions or dict, optional
@@ -281,7 +282,7 @@ def gradient_edges(
     F. Devernay, "A non-maxima suppression method for edge detection with
     sub-pixel accuracy", INRIA RR-2724, 1995.
     """
-    img = as_image(image)
+    img = image_pixels(image)
     opts = detector_options("gradient", options, **kw)
     sigma = opts.sigma_px
     if rims is not None and not isinstance(rims, RimPair):

@@ -79,8 +79,8 @@ from typing import Mapping
 import numpy as np
 
 from ...errors import InvalidInputError
-from ...validate import as_image
 from ..geometry import RimPair, coarse_conic, fit_coarse_ellipse
+from ..image import image_pixels
 from ..levels import blob_levels
 from ..options import MomentOptions, detector_options
 from ..points import EdgePoints, check_count
@@ -138,8 +138,9 @@ def moment_edges(
 
     Parameters
     ----------
-    image : (H, W) array
-        Grey-level image.
+    image : (H, W) array or CheckedImage
+        Grey-level image (a :class:`estimate.edges.image.CheckedImage`: one
+        validated once for several detections).
     boundary : Blob, Ellipse or Conic
         Coarse boundary, within about a pixel of the edge.
     options : MomentOptions or dict, optional
@@ -209,7 +210,7 @@ def moment_edges(
     digital imagery", IEEE T-PAMI 6(2), 188-201, 1984.
     Safaee-Rad et al., IEEE T-RA 8(5), 1992, reference [46].
     """
-    img = as_image(image)
+    img = image_pixels(image)
     opts = detector_options("moment", options, **kw)
     if rims is not None and not isinstance(rims, RimPair):
         raise InvalidInputError(f"rims must be an estimate.RimPair, got {type(rims).__name__}")
