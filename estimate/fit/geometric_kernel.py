@@ -56,8 +56,12 @@ def _symmetric_eigen(A):
     """Eigenvalues (n,) and eigenvectors (columns, n x n) of a small symmetric
     matrix by cyclic Jacobi rotations."""
     n = A.shape[0]
-    M = A.copy()
-    V = np.eye(n)
+    M = np.empty((n, n))
+    V = np.zeros((n, n))
+    for i in range(n):
+        V[i, i] = 1.0
+        for j in range(n):
+            M[i, j] = A[i, j]
     for _ in range(60):
         off = 0.0
         for i in range(n):
@@ -115,8 +119,12 @@ def _solve_step(A, g):
     """``-A^-1 g`` by Gaussian elimination with partial pivoting; False where
     ``A`` is singular."""
     n = g.size
-    M = A.copy()
-    x = -g.copy()
+    M = np.empty((n, n))
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = -g[i]
+        for j in range(n):
+            M[i, j] = A[i, j]
     for k in range(n):
         piv = k
         for i in range(k + 1, n):
@@ -161,8 +169,11 @@ def levenberg_marquardt(points, p0, w, max_iter, tol):
     docstring): the parameters (5,), the residuals (N,) and Jacobian (N, 5)
     there, the iterations and whether it converged."""
     n = points.shape[0]
-    sw = np.sqrt(w)
-    p = p0.copy()
+    sw, p, p_new = np.empty(n), np.empty(5), np.empty(5)
+    for i in range(n):
+        sw[i] = math.sqrt(w[i])
+    for k in range(5):
+        p[k] = p0[k]
     d, J = np.empty(n), np.empty((n, 5))
     residuals_into(points, p, d, J)
     cost = _weighted_cost(w, d)
@@ -187,7 +198,8 @@ def levenberg_marquardt(points, p0, w, max_iter, tol):
         scale = max(1.0, max(abs(p[2]), abs(p[3])))
         if _step_size_px(gn, p) <= tol * scale:
             # The undamped Gauss-Newton step is below the tolerance: take it and stop.
-            p = p + gn
+            for k in range(5):
+                p[k] += gn[k]
             residuals_into(points, p, d, J)
             return p, d, J, it, True
         while True:
@@ -198,7 +210,8 @@ def levenberg_marquardt(points, p0, w, max_iter, tol):
             delta, solved = _solve_step(A, g)
             if not solved:
                 delta = _least_squares_step(A, g)
-            p_new = p + delta
+            for k in range(5):
+                p_new[k] = p[k] + delta[k]
             accepted = False
             if p_new[2] > 0 and p_new[3] > 0:
                 residuals_into(points, p_new, d_new, J_new)
@@ -209,7 +222,8 @@ def levenberg_marquardt(points, p0, w, max_iter, tol):
             if _step_size_px(gn, p) <= COST_FLOOR * scale:
                 # A cost comparison cannot resolve steps below sqrt(eps) of the
                 # scale: take the Gauss-Newton step.
-                p = p + gn
+                for k in range(5):
+                    p[k] += gn[k]
                 residuals_into(points, p, d, J)
                 return p, d, J, it, True
             lam *= 10.0
@@ -221,7 +235,7 @@ def levenberg_marquardt(points, p0, w, max_iter, tol):
                 gnorm = math.sqrt(gg) / (math.sqrt(trace * max(cost, 1e-300)) + 1e-300)
                 return p, d, J, it, gnorm < 1e-10 or cost < 1e-28
         step = _step_size_px(delta, p)
-        p = p_new
+        p, p_new = p_new, p
         d, d_new = d_new, d
         J, J_new = J_new, J
         cost = cost_new

@@ -210,7 +210,9 @@ def levenberg_marquardt(x0, pts, labels, n0, u, v, thickness, estimate_t, radius
     status): status 1 converged, 0 out of evaluations, -1 no finite
     residuals at ``x0``."""
     m, P = pts.shape[0], x0.size
-    x, x_new = x0.copy(), np.empty(P)
+    x, x_new = np.empty(P), np.empty(P)
+    for k in range(P):
+        x[k] = x0[k]
     r, J = np.empty(m), np.empty((m, P))
     r_new, J_new = np.empty(m), np.empty((m, P))
     H, g, A = np.empty((P, P)), np.empty(P), np.empty((P, P))
@@ -348,7 +350,8 @@ def solve_from(pts, Kinv, radius, c_start, n_start, thickness, estimate_t, margi
         nfev += n_ev
         ok = ok and st > 0
         y, n0, u, v = _recentred(y, n0, u, v, thickness, estimate_t)
-        x[:] = y
+        for k in range(P):
+            x[k] = y[k]
         status = _label_status(rim_labels(x, n0, u, v, thickness, estimate_t, radius, Kinv, pts, margin, new))
         if status != OK:
             break
@@ -367,7 +370,8 @@ def solve_from(pts, Kinv, radius, c_start, n_start, thickness, estimate_t, margi
         kp, kl = _kept(pts, labels)
         y, n_ev, st = levenberg_marquardt(x, kp, kl, n0, u, v, thickness, estimate_t, radius, Kinv, distances[1])
         nfev += n_ev
-        x[:] = y
+        for k in range(P):
+            x[k] = y[k]
         if st < 0:
             status = NOT_ELLIPSE
         ok = ok and st > 0
