@@ -29,6 +29,7 @@ import numpy as np
 from scipy import special
 
 from ...forward.conic import Conic
+from ..geometry_kernel import window_ellipse_areas
 from .offsets import exact_window_areas, solve_window_offsets
 
 #: The edge-offset root's tolerance (px) and the iteration cap (bisection
@@ -163,10 +164,13 @@ def pixel_disc_area(o: np.ndarray, rho: np.ndarray, blur: float = 0.0) -> np.nda
     return flat.reshape(o.shape[:-1])
 
 
-def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0):
+def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int, blur: float = 0.0,
+                  guess: np.ndarray | None = None, slope_step: float = 0.0):
     """Solve model area(d) = target for the edge offset d (px along the
     normal; the area is monotone increasing in d); returns d and a mask of
-    windows whose target lies in the model's range.
+    windows whose target lies in the model's range (and, with ``slope_step``
+    > 0, the exact model's slope at d by central differences of that step);
+    ``guess`` (M,) optional starts (the coarse boundary's offsets).
 
     Bracketed Illinois (modified regula falsi) rather than bisection: the area
     is C1 in d (its derivative is the boundary's chord inside the window), so
@@ -177,7 +181,7 @@ def solve_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: i
     blurred model from a bracket around the exact one's root, 3x less time
     than this module's numpy models, the same roots to 1e-10 px).
     """
-    return solve_window_offsets(target, normals, rho, h, blur)
+    return solve_window_offsets(target, normals, rho, h, blur, guess, slope_step)
 
 
 def solve_bracketed(residual, lo: np.ndarray, hi: np.ndarray):
@@ -265,12 +269,9 @@ def window_ellipse_area(conic: Conic, centres: np.ndarray, h: int) -> np.ndarray
     disc and the square to a parallelogram (orientation kept), whose area
     in the disc times ``a b`` is the answer (:func:`polygon_disc_area`)."""
     e = conic.to_ellipse()
-    c, s = np.cos(e.theta), np.sin(e.theta)
-    A = np.array([[c / e.a, s / e.a], [-s / e.b, c / e.b]])
-    k = h + 0.5
-    square = np.array([[-k, -k], [k, -k], [k, k], [-k, k]])  # positive order in (u, v)
-    verts = (np.asarray(centres, float)[:, None, :] + square[None] - (e.cu, e.cv)) @ A.T
-    return polygon_disc_area(verts) * e.a * e.b
+    pts = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 2)
+    # Compiled, window by window (:mod:`estimate.edges.geometry_kernel`).
+    return window_ellipse_areas(e.cu, e.cv, e.a, e.b, e.theta, pts, float(h))
 
 
 def shape_correction(conic: Conic, centres: np.ndarray, d: np.ndarray, normals: np.ndarray, rho: np.ndarray,

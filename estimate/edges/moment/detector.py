@@ -51,6 +51,14 @@ circle for the blur's own (second-order) term.
 On a thick plate's back-rim arc, with ``rims`` and ``local_outside``, the
 window holds the lit wall of the hole too: :mod:`estimate.edges.moment.wall`.
 
+Passes. Each pass before the last only places the next one's coarse
+ellipse (its normals, curvatures and window pixels): the square windows
+solve the exact (unblurred) model there, and the blurred one in the last
+pass. The blur moves an edge by ~``s^2 / 2 rho`` (2e-4 px at the chain's
+0.1 px on 27 px holes, 7e-4 px at 0.2 px), which moves the next pass's
+points by its square, far below their noise; the blurred model costs 3x
+the exact one.
+
 ``window="band"`` or ``"matched"`` keeps (or weights) only the pixels the
 boundary crosses, with the same model pixel by pixel: about a half or a
 third of the square's noise (:mod:`estimate.edges.moment.band`).
@@ -71,8 +79,8 @@ from typing import Mapping
 import numpy as np
 
 from ...errors import InvalidInputError
-from ...validate import as_image
 from ..geometry import RimPair, coarse_conic, fit_coarse_ellipse
+from ..image import image_pixels
 from ..levels import blob_levels
 from ..options import MomentOptions, detector_options
 from ..points import EdgePoints, check_count
@@ -87,16 +95,20 @@ from .square import square_solution
 WINDOW_TANGENT_SPAN = 4 * np.arcsinh(1.0) / np.pi
 
 
-def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None, window="square", band_px=None):
+def _one_pass(img, conic, levels, h, circular, blur, local_outside=False, rims=None, window="square", band_px=None,
+              last=True):
     """One pass of the detector: square windows, or the band windows of
-    :mod:`estimate.edges.moment.band` (half-width ``band_px``, None: its default)."""
+    :mod:`estimate.edges.moment.band` (half-width ``band_px``, None: its
+    default); square windows before the ``last`` pass on the exact model
+    (module docstring, "Passes")."""
     if window == "square":
-        sol = square_solution(img, conic, levels, h, circular, blur, local_outside, rims)
+        sol = square_solution(img, conic, levels, h, circular, blur, local_outside, rims, blurred_model=last)
     else:
         sol = band_solution(img, conic, levels, h, circular, blur, local_outside, rims, band_px, window == "matched")
     xy = sol.centres + sol.d[:, None] * sol.geo.normals
     ok = sol.ok
-    arc = np.hypot(*np.diff(conic.boundary_points(720), axis=0, append=conic.boundary_points(720)[:1]).T).sum()
+    ring = conic.boundary_points(720)
+    arc = np.hypot(*np.diff(ring, axis=0, append=ring[:1]).T).sum()
     per_independent = (2 * h + 1) * WINDOW_TANGENT_SPAN * len(sol.centres) / arc
     return EdgePoints(
         xy[ok], sol.geo.normals[ok], sol.sigma[ok], "moment",
@@ -126,8 +138,9 @@ def moment_edges(
 
     Parameters
     ----------
-    image : (H, W) array
-        Grey-level image.
+    image : (H, W) array or CheckedImage
+        Grey-level image (a :class:`estimate.edges.image.CheckedImage`: one
+        validated once for several detections).
     boundary : Blob, Ellipse or Conic
         Coarse boundary, within about a pixel of the edge.
     options : MomentOptions or dict, optional
@@ -197,7 +210,7 @@ def moment_edges(
     digital imagery", IEEE T-PAMI 6(2), 188-201, 1984.
     Safaee-Rad et al., IEEE T-RA 8(5), 1992, reference [46].
     """
-    img = as_image(image)
+    img = image_pixels(image)
     opts = detector_options("moment", options, **kw)
     if rims is not None and not isinstance(rims, RimPair):
         raise InvalidInputError(f"rims must be an estimate.RimPair, got {type(rims).__name__}")
@@ -208,11 +221,12 @@ def moment_edges(
     if rims is not None:
         return check_count(_one_pass(img, conic, _rim_levels(img, levels, rims, h), h, circular, blur,
                                      opts.local_outside, rims, window, band))
-    points = _one_pass(img, conic, levels, h, circular, blur, window=window, band_px=band)
-    for _ in range(opts.passes - 1):
+    points = _one_pass(img, conic, levels, h, circular, blur, window=window, band_px=band, last=opts.passes == 1)
+    for k in range(1, opts.passes):
         conic = fit_coarse_ellipse(check_count(points).xy)
         # The local level needs the boundary within ~0.3 px: from the second pass on.
-        points = _one_pass(img, conic, levels, h, circular, blur, opts.local_outside, window=window, band_px=band)
+        points = _one_pass(img, conic, levels, h, circular, blur, opts.local_outside, window=window, band_px=band,
+                           last=k == opts.passes - 1)
     return check_count(points)
 
 
