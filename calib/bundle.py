@@ -12,38 +12,45 @@ image conic under the pinhole K is ``Q_h = estimate.project_circles(C, N, r, K)`
 so the visible aperture is the intersection of the two ellipses' interiors and
 each edge point lies on whichever rim bounds it there: its signed distance to
 the aperture is ``max(d_front, d_back)`` (positive outside). This is the
-two-rim model of the measuring chain (``estimate/two_rim.py``): the rim a
-point belongs to is the one farther out.
+two-rim model of the measuring chain (``estimate.thick``): the rim a point
+belongs to is the one farther out.
 
 Each edge point ``p`` (distorted pixels) is undistorted with the current
-distortion estimate, ``p_u = K D^-1(K^-1 p)``, and its residual is its
-first-order (Sampson) distance to the rim's conic, ``(p_u^T Q p_u) / |grad|``
-(Sampson 1982; its bias is ``O(d^2 kappa)``, 1e-4 px for 0.05 px noise and a
-40 px hole), converted to a distance in the DISTORTED image, where the noise
-lives, by ``1 / |J^-T n|`` with J the pixel Jacobian of the distortion map and n
-the unit normal, and divided by the point's sigma. The unknowns are the free
-camera parameters (``model.py``) and 6 per pose group; the Jacobian is
-finite-difference with its block-sparse structure (:meth:`BundleProblem.sparsity`)
-used to perturb all pose groups at once (n_camera + 6 evaluations per
-Jacobian), the solver MINPACK's Levenberg-Marquardt (scipy ``method="lm"``) with
-``x_scale="jac"`` (the problem has at most ~100 unknowns; scipy's
-``jac_sparsity`` path forces TRF with the iterative LSMR solver, which was
-10x slower here, and TRF's exact solver 3x slower than LM).
+distortion estimate, ``q = K D^-1(K^-1 p)``, and its residual is its
+first-order (Sampson) distance to the rim's conic, ``s = (hᵀ Q h) / (2 |G|)``
+with ``h = (q, 1)`` and ``G = (Q h)_{1:2}`` (Sampson 1982; its bias is
+``O(d^2 kappa)``, 1e-4 px for 0.05 px noise and a 40 px hole), converted to a
+distance in the DISTORTED image, where the noise lives, by ``1 / m`` with
+``m = |J_pix^-T n|``, J_pix the pixel Jacobian of the distortion map and n
+the unit normal ``G / |G|``, and divided by the point's sigma.
+
+The unknowns are the free camera parameters (``model.py``), optionally the
+thickness, and 6 per pose group. The Jacobian is analytic
+(:meth:`BundleProblem.jacobian`): the chain rule through the undistortion
+(implicit: ``J_D du = dn - dD/dk dk``), the Sampson distance, the metric
+(with the distortion Jacobian's own directional derivative) and the conics,
+whose derivatives are analytic in K (``dQ = -K^-T dKᵀ Q - Q dK K^-1``) and
+central differences in the pose and thickness (3 x 3 per hole, all pose
+groups perturbed at once: 12 conic evaluations of every hole per
+Jacobian). Each point depends on the camera and on its own group's pose
+only, and the Jacobian is built from those (M, n_camera + 6) blocks. The
+solver is Levenberg-Marquardt on the normal equations (``levenberg.py``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-import scipy.optimize
-import scipy.sparse
 
 import estimate
-from estimate import distortion_jacobian, normalized_to_pixels, pixels_to_normalized, undistort_normalized
+from estimate import distortion_jacobian, pixels_to_normalized, undistort_normalized
 
+from .blocks import BlockStructure, normal_equations
 from .errors import CalibDidNotConvergeError
-from .model import DistortionModel
+from .levenberg import LeastSquaresResult, levenberg_marquardt
+from .model import DIST_NAMES, DistortionModel
 from .rotation import rodrigues
 from .views import ViewData
 from .whiten import CommonModeWhitening
@@ -52,14 +59,107 @@ from .whiten import CommonModeWhitening
 #: rim's image degenerate (the solver then rejects the step).
 _PENALTY = 1e4
 
-#: Displacement (px) of the outermost edge point by the finite-difference step
-#: of a distortion coefficient: 1e5 x the undistortion's tolerance (1e-12
-#: normalised, ~1e-9 px), so its convergence noise is 1e-5 of the difference,
-#: and small enough that the central difference's O(h^2) error is negligible.
-DIST_STEP_PX = 1e-4
+#: Central-difference steps of the conics in the pose: rotation (rad) and
+#: translation (mm); their truncation error is ~1e-12 of the derivative and
+#: round-off ~1e-10 (unit-norm conics).
+POSE_STEP = (1e-6, 1e-4)
+#: Central-difference step of the conics in the thickness (mm).
+THICKNESS_STEP_MM = 1e-4
 
-#: Power of the normalised radius in each distortion term's displacement.
-_DIST_POWER = {"k1": 3, "k2": 5, "k3": 7, "p1": 2, "p2": 2}
+
+class PointModel(NamedTuple):
+    """The per-point quantities of one evaluation (``BundleProblem.evaluate``):
+    normalised distorted ``n`` and undistorted ``u`` coordinates, undistorted
+    pixels ``q``, the active rim's conic ``Q`` (M, 3, 3) and whether it is the
+    back rim, the Sampson distance ``s`` (undistorted px), the unit normal
+    ``ghat`` and ``|G|``, the distortion Jacobian ``JD`` (M, 2, 2), the metric
+    vector ``w`` (``J_pix^-T n``) and its norm ``m``, and the auxiliary
+    ``z = J_D^-T Aᵀ n``."""
+
+    n: np.ndarray
+    u: np.ndarray
+    q: np.ndarray
+    Q: np.ndarray
+    back: np.ndarray
+    s: np.ndarray
+    ghat: np.ndarray
+    gnorm: np.ndarray
+    JD: np.ndarray
+    z: np.ndarray
+    w: np.ndarray
+    m: np.ndarray
+
+
+def _solve2x2(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solutions (N, 2) of the 2x2 systems ``J x = b`` (Cramer's rule, vectorised)."""
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    return np.column_stack([J[:, 1, 1] * b[:, 0] - J[:, 0, 1] * b[:, 1], J[:, 0, 0] * b[:, 1] - J[:, 1, 0] * b[:, 0]]) / det[:, None]
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products (M,) of (M, k) arrays (column by column: numpy's
+    reductions over a length-2 or 3 axis are several times slower)."""
+    out = a[:, 0] * b[:, 0]
+    for i in range(1, a.shape[1]):
+        out += a[:, i] * b[:, i]
+    return out
+
+
+def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise products (M, i) of matrices (M, i, j) and vectors (M, j)."""
+    return np.column_stack([_dot(M[:, i], v) for i in range(M.shape[1])])
+
+
+def _inverse2x2(J: np.ndarray) -> np.ndarray:
+    """Inverses (N, 2, 2) of 2x2 matrices (N, 2, 2)."""
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    inv = np.empty_like(J)
+    inv[:, 0, 0], inv[:, 1, 1] = J[:, 1, 1] / det, J[:, 0, 0] / det
+    inv[:, 0, 1], inv[:, 1, 0] = -J[:, 0, 1] / det, -J[:, 1, 0] / det
+    return inv
+
+
+def _sampson(q: np.ndarray, Q: np.ndarray):
+    """Sampson distance (M,), unit normal (M, 2), ``|G|`` (M,) and ``Q h``
+    (M, 3) of the points q (M, 2, px) to the conics Q (M, 3, 3)."""
+    h = np.column_stack([q, np.ones(len(q))])
+    Qh = _matvec(Q, h)
+    f = _dot(h, Qh)
+    gnorm = np.hypot(Qh[:, 0], Qh[:, 1])
+    return f / (2 * gnorm), Qh[:, :2] / gnorm[:, None], gnorm
+
+
+def _distortion_terms(u: np.ndarray, name: str) -> np.ndarray:
+    """``dD/dk`` (M, 2) of the Brown-Conrady map at undistorted normalised
+    points u for the coefficient ``name``."""
+    x, y = u[:, 0], u[:, 1]
+    r2 = x * x + y * y
+    radial = {"k1": r2, "k2": r2 * r2, "k3": r2 * r2 * r2}
+    if name in radial:
+        return u * radial[name][:, None]
+    if name == "p1":
+        return np.column_stack([2 * x * y, r2 + 2 * y * y])
+    return np.column_stack([r2 + 2 * x * x, 2 * x * y])
+
+
+def _distortion_jacobian_derivative(u: np.ndarray, dist: np.ndarray, du: np.ndarray, dk: np.ndarray) -> np.ndarray:
+    """Directional derivative (M, 2, 2) of the distortion Jacobian J_D(u; k)
+    along (du (M, 2), dk (5,), OpenCV's order); exact (J_D is polynomial)."""
+    k1, k2, p1, p2, k3 = dist
+    e1, e2, f1, f2, e3 = dk
+    x, y, dx, dy = u[:, 0], u[:, 1], du[:, 0], du[:, 1]
+    r2 = x * x + y * y
+    dr2 = 2 * (x * dx + y * dy)
+    rho1 = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d radial / d r2
+    rho2 = 2 * k2 + 6 * k3 * r2
+    d_radial = r2 * (e1 + r2 * (e2 + r2 * e3)) + rho1 * dr2
+    d_rho1 = e1 + r2 * (2 * e2 + 3 * e3 * r2) + rho2 * dr2
+    dJ = np.empty((len(u), 2, 2))
+    dJ[:, 0, 0] = d_radial + 4 * x * dx * rho1 + 2 * x * x * d_rho1 + 2 * f1 * y + 2 * p1 * dy + 6 * f2 * x + 6 * p2 * dx
+    dJ[:, 0, 1] = 2 * (dx * y + x * dy) * rho1 + 2 * x * y * d_rho1 + 2 * f1 * x + 2 * p1 * dx + 2 * f2 * y + 2 * p2 * dy
+    dJ[:, 1, 0] = dJ[:, 0, 1]
+    dJ[:, 1, 1] = d_radial + 4 * y * dy * rho1 + 2 * y * y * d_rho1 + 6 * f1 * y + 6 * p1 * dy + 2 * f2 * x + 2 * p2 * dx
+    return dJ
 
 
 @dataclass
@@ -76,6 +176,9 @@ class BundleProblem:
     #: camera's; ``thickness_mm`` is then its start value). Only points on
     #: back-rim arcs carry it.
     estimate_thickness: bool = False
+
+    def __post_init__(self) -> None:
+        self._cache: tuple[bytes, PointModel] | None = None
 
     @property
     def n_camera(self) -> int:
@@ -99,34 +202,60 @@ class BundleProblem:
         poses = x[self.n_camera :].reshape(-1, 6)
         return K, dist, poses[:, :3], poses[:, 3:]
 
+    @property
+    def _thick(self) -> bool:
+        return self.thickness_mm > 0 or self.estimate_thickness
+
+    def _conics(self, K, rv, tv, T) -> tuple[np.ndarray, np.ndarray | None]:
+        d = self.data
+        group = d.view_group[d.hole_view]
+        R = rodrigues(rv)[group]
+        C = np.einsum("hij,hj->hi", R, d.hole_plate_xyz) + tv[group]
+        N = R[:, :, 2]
+        r = d.plate.hole_radius_mm
+        Qf = estimate.project_circles(C, N, r, K)
+        Qb = estimate.project_circles(C - T * N, N, r, K) if self._thick else None
+        return Qf, Qb
+
     def rim_conics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Front-rim (and back-rim, for a thick plate) conics (H, 3, 3), undistorted px."""
         K, _, rv, tv = self.unpack(x)
-        R = rodrigues(rv)[self.data.view_group[self.data.hole_view]]
-        t = tv[self.data.view_group[self.data.hole_view]]
-        C = np.einsum("hij,hj->hi", R, self.data.hole_plate_xyz) + t
-        N = R[:, :, 2]
-        r = self.data.plate.hole_radius_mm
-        Qf = estimate.project_circles(C, N, r, K)
-        T = self.thickness(x)
-        Qb = estimate.project_circles(C - T * N, N, r, K) if (T > 0 or self.estimate_thickness) else None
-        return Qf, Qb
+        return self._conics(K, rv, tv, self.thickness(x))
+
+    def evaluate(self, x: np.ndarray) -> PointModel:
+        """The per-point model at ``x`` (:class:`PointModel`; cached for the
+        last ``x``)."""
+        key = np.asarray(x, dtype=np.float64).tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        K, dist, _, _ = self.unpack(x)
+        d = self.data
+        A, Ainv = K[:2, :2], np.linalg.inv(K[:2, :2])
+        Qf, Qb = self.rim_conics(x)
+        n = pixels_to_normalized(d.points, K)
+        u = undistort_normalized(n, dist)
+        q = u @ A.T + K[:2, 2]
+        Q = Qf[d.point_hole]
+        s, ghat, gnorm = _sampson(q, Q)
+        back = np.zeros(len(q), bool)
+        if Qb is not None:
+            Qbp = Qb[d.point_hole]
+            sb, gb, nb = _sampson(q, Qbp)
+            back = sb > s
+            s, ghat, gnorm = np.where(back, sb, s), np.where(back[:, None], gb, ghat), np.where(back, nb, gnorm)
+            Q = np.where(back[:, None, None], Qbp, Q)
+        JD = distortion_jacobian(u, dist)
+        z = _solve2x2(np.swapaxes(JD, 1, 2), ghat @ A)
+        w = z @ Ainv
+        pm = PointModel(n, u, q, Q, back, s, ghat, gnorm, JD, z, w, np.linalg.norm(w, axis=1))
+        self._cache = (key, pm)
+        return pm
 
     def signed_distances_px(self, x: np.ndarray) -> np.ndarray:
         """Signed distance (M,) of each edge point to its hole's visible aperture,
         in distorted pixels (positive outside)."""
-        K, dist, _, _ = self.unpack(x)
-        d = self.data
-        Qf, Qb = self.rim_conics(x)
-        xy_u = undistort_normalized(pixels_to_normalized(d.points, K), dist)
-        h = np.column_stack([normalized_to_pixels(xy_u, K), np.ones(len(xy_u))])
-        dist_px, normal = _sampson(h, Qf[d.point_hole])
-        if Qb is not None:
-            db, nb = _sampson(h, Qb[d.point_hole])
-            back = db > dist_px
-            dist_px = np.where(back, db, dist_px)
-            normal = np.where(back[:, None], nb, normal)
-        return dist_px / _distortion_metric(xy_u, normal, K, dist)
+        pm = self.evaluate(x)
+        return pm.s / pm.m
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """Weighted residuals (M,): signed distances divided by each point's
@@ -139,94 +268,124 @@ class BundleProblem:
             # that folds over inside the image (no unique undistortion)
             return np.full(len(self.data.points), _PENALTY)
 
-    def jacobian(self, x: np.ndarray, f0: np.ndarray | None = None) -> np.ndarray:
-        """Dense forward-difference Jacobian (M, n), evaluated with the column
-        groups of :meth:`sparsity` (Curtis, Powell & Reid 1974): one evaluation
-        per camera parameter plus six for all pose groups together."""
-        d = self.data
-        f0 = self.residuals(x) if f0 is None else f0
-        h = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))
-        J = np.zeros((len(f0), self.n_params))
-        dist_steps = self.distortion_steps(x)
-        for j in range(self.n_camera):
-            if j in dist_steps:
-                # central difference with a step that moves the outermost point
-                # by DIST_STEP_PX (see distortion_steps)
-                xp, xm = x.copy(), x.copy()
-                xp[j] += dist_steps[j]
-                xm[j] -= dist_steps[j]
-                J[:, j] = (self.residuals(xp) - self.residuals(xm)) / (xp[j] - xm[j])
-                continue
-            xj = x.copy()
-            xj[j] += h[j]
-            J[:, j] = (self.residuals(xj) - f0) / (xj[j] - x[j])
-        g = d.view_group[d.point_view]
-        rows = np.arange(len(f0))
+    # -- the Jacobian --------------------------------------------------------
+    def _pose_conic_derivatives(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """d(front, back conics)/d(pose component k) (6, H, 3, 3) of each hole
+        with respect to its own group's pose, central differences (all groups
+        at once; module docstring)."""
+        K, _, rv, tv = self.unpack(x)
+        T = self.thickness(x)
+        dQf = np.empty((6,) + (len(self.data.hole_view), 3, 3))
+        dQb = np.empty_like(dQf) if self._thick else None
         for k in range(6):
-            cols = self.n_camera + 6 * np.arange(d.n_groups) + k
-            xk = x.copy()
-            xk[cols] += h[cols]
-            step = (xk - x)[cols]
-            J[rows, self.n_camera + 6 * g + k] = (self.residuals(xk) - f0) / step[g]
+            step = POSE_STEP[k // 3]
+            e = np.zeros((len(rv), 6))
+            e[:, k] = step
+            plus = self._conics(K, rv + e[:, :3], tv + e[:, 3:], T)
+            minus = self._conics(K, rv - e[:, :3], tv - e[:, 3:], T)
+            dQf[k] = (plus[0] - minus[0]) / (2 * step)
+            if dQb is not None:
+                dQb[k] = (plus[1] - minus[1]) / (2 * step)
+        return dQf, dQb
+
+    def jacobian_blocks(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The analytic derivatives of the weighted residuals (before
+        whitening): (M, n_camera) with respect to the camera parameters (and
+        the thickness) and (M, 6) with respect to each point's own group's
+        pose (rx, ry, rz, tx, ty, tz); module docstring."""
+        K, dist, _, _ = self.unpack(x)
+        pm = self.evaluate(x)
+        d = self.data
+        A, Ainv, Kinv = K[:2, :2], np.linalg.inv(K[:2, :2]), np.linalg.inv(K)
+        h = np.column_stack([pm.q, np.ones(len(pm.q))])
+        Qh = _matvec(pm.Q, h)
+        Q22 = pm.Q[:, :2, :2]
+        ks = pm.s / pm.gnorm
+        Q22g = _matvec(Q22, pm.ghat)
+        JDinv = _inverse2x2(pm.JD)
+        JDTinv = np.swapaxes(JDinv, 1, 2)
+        what = pm.w / pm.m[:, None]
+        scale = 1.0 / (pm.m * d.point_sigma)
+        no_dk = np.zeros(5)
+
+        def column(dq=None, dQh=None, dA=None, du=None, dk=no_dk) -> np.ndarray:
+            # ds: the Sampson distance's change; dG: its gradient's (module docstring)
+            ds = np.zeros(len(pm.s))
+            dG = np.zeros((len(pm.s), 2))
+            if dq is not None:
+                ds += _dot(pm.ghat, dq) - ks * _dot(Q22g, dq)
+                dG += _matvec(Q22, dq)
+            if dQh is not None:
+                ds += _dot(h, dQh) / (2 * pm.gnorm) - ks * _dot(pm.ghat, dQh[:, :2])
+                dG += dQh[:, :2]
+            dghat = (dG - pm.ghat * _dot(pm.ghat, dG)[:, None]) / pm.gnorm[:, None]
+            # the metric m = |A^-T J_D^-T A^T n|: J_D^T z = A^T n, A^T w = z
+            rhs = dghat @ A
+            if dA is not None:
+                rhs = rhs + pm.ghat @ dA
+            if du is not None:
+                dJD = _distortion_jacobian_derivative(pm.u, dist, du, dk)
+                rhs = rhs - _matvec(np.swapaxes(dJD, 1, 2), pm.z)
+            dz = _matvec(JDTinv, rhs)
+            if dA is not None:
+                dz = dz - pm.w @ dA
+            dm = _dot(what, dz @ Ainv)
+            return (ds - pm.s * dm / pm.m) * scale
+
+        cols = []
+        for name in self.model.intrinsic_names:
+            dK = np.zeros((3, 3))
+            dK[{"fx": (0, 0), "fy": (1, 1), "cx": (0, 2), "cy": (1, 2), "skew": (0, 1)}[name]] = 1.0
+            dA, dc = dK[:2, :2], dK[:2, 2]
+            dn = -(pm.n @ dA.T + dc) @ Ainv.T
+            du = _matvec(JDinv, dn)
+            dq = pm.u @ dA.T + dc + du @ A.T
+            dKK = dK @ Kinv
+            dQh = -Qh @ dKK - _matvec(pm.Q, h @ dKK.T)
+            cols.append(column(dq, dQh, dA, du))
+        for name in self.model.free_dist:
+            dk = np.zeros(5)
+            dk[DIST_NAMES.index(name)] = 1.0
+            du = -_matvec(JDinv, _distortion_terms(pm.u, name))
+            cols.append(column(du @ A.T, None, None, du, dk))
+        K_, _, rv, tv = self.unpack(x)
+        if self.estimate_thickness:
+            T = self.thickness(x)
+            dQb = (self._conics(K_, rv, tv, T + THICKNESS_STEP_MM)[1] - self._conics(K_, rv, tv, T - THICKNESS_STEP_MM)[1]) / (2 * THICKNESS_STEP_MM)
+            dQh = np.where(pm.back[:, None], _matvec(dQb[d.point_hole], h), 0.0)
+            cols.append(column(None, dQh))
+        dQf, dQb = self._pose_conic_derivatives(x)
+        pose = []
+        for k in range(6):
+            dQp = dQf[k][d.point_hole]
+            if dQb is not None:
+                dQp = np.where(pm.back[:, None, None], dQb[k][d.point_hole], dQp)
+            pose.append(column(None, _matvec(dQp, h)))
+        return np.column_stack(cols), np.column_stack(pose)
+
+    def jacobian(self, x: np.ndarray, f0: np.ndarray | None = None) -> np.ndarray:
+        """Dense Jacobian (M, n) of :meth:`residuals` (analytic; whitened
+        with the residuals). ``f0`` is accepted for the solver's interface
+        and not needed. Zeros where the camera at ``x`` is degenerate (the
+        residuals are then the penalty and the solver rejects the point)."""
+        try:
+            Jc, Jp = self.jacobian_blocks(x)
+        except (estimate.DegenerateConicError, estimate.InvalidInputError):
+            return np.zeros((len(self.data.points), self.n_params))
+        if self.whitening is not None:
+            Jc, Jp = self.whitening.apply(Jc), self.whitening.apply(Jp)
+        d = self.data
+        J = np.zeros((len(d.points), self.n_params))
+        J[:, : self.n_camera] = Jc
+        g = d.view_group[d.point_view]
+        J[np.arange(len(g))[:, None], self.n_camera + 6 * g[:, None] + np.arange(6)] = Jp
         return J
 
-    def distortion_steps(self, x: np.ndarray) -> dict[int, float]:
-        """Finite-difference step of each free distortion coefficient (index -> step).
-
-        The default relative step ``sqrt(eps) max(1, |x|)`` is far too small
-        for a distortion coefficient: k2 = 1.5e-8 moves a point at the
-        normalised radius 0.15 of a 320 x 240 image by ``k2 r^5`` = 1e-12,
-        which is :data:`estimate.forward.distortion.UNDISTORT_TOL`, so the undistortion
-        returns its input unchanged and the k2 column of the Jacobian was
-        noise (47x off; the LM then rejected every step and stopped where it
-        started). Here each step moves the outermost edge point by
-        :data:`DIST_STEP_PX` pixels: ``h = DIST_STEP_PX / (f r_max^p)`` with
-        ``p`` the power of r of the term (k1: 3, k2: 5, k3: 7, p1, p2: 2).
-        """
-        K, _ = self.model.unpack(x[: self.model.n_camera])
-        xy = np.linalg.solve(K, np.column_stack([self.data.points, np.ones(len(self.data.points))]).T)[:2].T
-        r_max = max(float(np.max(np.hypot(xy[:, 0], xy[:, 1]))), 1e-3)
-        f = max(abs(K[0, 0]), abs(K[1, 1]))
-        n_intr = len(self.model.intrinsic_names)
-        return {n_intr + i: DIST_STEP_PX / (f * r_max ** _DIST_POWER[name]) for i, name in enumerate(self.model.free_dist)}
-
-    def sparsity(self) -> scipy.sparse.csr_matrix:
-        """Jacobian structure: every point depends on the camera and its group's pose."""
+    @property
+    def structure(self) -> BlockStructure:
+        """The Jacobian's blocks: the camera's columns, each group's pose."""
         d = self.data
-        m = len(d.points)
-        g = d.view_group[d.point_view]
-        rows = np.repeat(np.arange(m), self.n_camera + 6)
-        cols = np.concatenate([np.tile(np.arange(self.n_camera), (m, 1)), self.n_camera + 6 * g[:, None] + np.arange(6)], axis=1)
-        return scipy.sparse.csr_matrix((np.ones(rows.size), (rows, cols.ravel())), shape=(m, self.n_params))
-
-
-def _sampson(h: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sampson distance (M,) and unit gradient direction (M, 2) of points h
-    (M, 3, homogeneous px) to conics Q (M, 3, 3)."""
-    u, v = h[:, 0], h[:, 1]
-    gu = Q[:, 0, 0] * u + Q[:, 0, 1] * v + Q[:, 0, 2]
-    gv = Q[:, 0, 1] * u + Q[:, 1, 1] * v + Q[:, 1, 2]
-    val = gu * u + gv * v + Q[:, 0, 2] * u + Q[:, 1, 2] * v + Q[:, 2, 2]
-    norm = 2 * np.hypot(gu, gv)
-    return val / norm, 2 * np.column_stack([gu, gv]) / norm[:, None]
-
-
-def _distortion_metric(xy_u: np.ndarray, normal: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
-    """``|J_pix^-T n|``: an offset delta along the undistorted normal n is an
-    offset ``delta / |J_pix^-T n|`` from the distorted curve (J_pix = A J A^-1,
-    A the upper-left 2x2 of K, J the normalised distortion Jacobian)."""
-    if not np.any(dist):
-        return np.ones(len(xy_u))
-    A = K[:2, :2]
-    Jpix = A @ distortion_jacobian(xy_u, dist) @ np.linalg.inv(A)
-    w = _solve2x2(np.swapaxes(Jpix, 1, 2), normal)
-    return np.linalg.norm(w, axis=1)
-
-
-def _solve2x2(J: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solutions (N, 2) of the 2x2 systems ``J x = b`` (Cramer's rule, vectorised)."""
-    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-    return np.column_stack([J[:, 1, 1] * b[:, 0] - J[:, 0, 1] * b[:, 1], J[:, 0, 0] * b[:, 1] - J[:, 1, 0] * b[:, 0]]) / det[:, None]
+        return BlockStructure.of_bundle(self.n_camera, d.view_group[d.point_view], d.n_groups)
 
 
 @dataclass
@@ -251,21 +410,25 @@ class BundleResult:
 STATIONARY_RTOL = 1e-4
 
 
-def gauss_newton_promise(jacobian: np.ndarray, residuals: np.ndarray) -> float:
+def gauss_newton_promise(jacobian: np.ndarray, residuals: np.ndarray, structure: BlockStructure | None = None) -> float:
     """Relative cost decrease ``|P_J r|^2 / |r|^2`` a full Gauss-Newton step
     promises (P_J the projector onto J's column space): 0 where the gradient
-    ``J^T r`` vanishes, 1 where the residuals could all be removed linearly."""
+    ``J^T r`` vanishes, 1 where the residuals could all be removed linearly.
+    From the normal equations, column-scaled, with the directions below 1e-14
+    of the largest eigenvalue left out (rank-deficient J)."""
     r2 = float(residuals @ residuals)
     if r2 == 0.0:
         return 0.0
-    D = np.linalg.norm(jacobian, axis=0)
+    H, g = normal_equations(np.asarray(jacobian), residuals, structure)
+    D = np.sqrt(np.diag(H))
     D[D == 0] = 1.0
-    U, sv, _ = np.linalg.svd(jacobian / D, full_matrices=False)
-    U = U[:, sv > sv[0] * 1e-12]
-    return float(np.sum((U.T @ residuals) ** 2) / r2)
+    w, V = np.linalg.eigh(H / np.outer(D, D))
+    keep = w > w[-1] * 1e-14
+    c = V[:, keep].T @ (g / D)
+    return float(np.sum(c**2 / w[keep]) / r2)
 
 
-def _least_squares(problem: BundleProblem, x0: np.ndarray, free: np.ndarray, max_nfev: int):
+def _least_squares(problem: BundleProblem, x0: np.ndarray, free: np.ndarray, max_nfev: int) -> tuple[np.ndarray, LeastSquaresResult]:
     """LM over the parameters ``free`` (bool mask), the others held at ``x0``."""
     def fun(z):
         x = x0.copy()
@@ -275,10 +438,10 @@ def _least_squares(problem: BundleProblem, x0: np.ndarray, free: np.ndarray, max
     def jac(z):
         x = x0.copy()
         x[free] = z
-        return problem.jacobian(x)[:, free]
+        J = problem.jacobian(x)
+        return J if free.all() else J[:, free]
 
-    res = scipy.optimize.least_squares(fun, x0[free], jac=jac, x_scale="jac", method="lm",
-                                       ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=max_nfev)
+    res = levenberg_marquardt(fun, jac, x0[free], max_nfev=max_nfev, structure=problem.structure.restrict(free))
     x = x0.copy()
     x[free] = res.x
     return x, res
@@ -287,8 +450,8 @@ def _least_squares(problem: BundleProblem, x0: np.ndarray, free: np.ndarray, max
 def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 100) -> BundleResult:
     """Minimise the sum of squared weighted residuals from ``x0``.
 
-    MINPACK's Levenberg-Marquardt with ``x_scale="jac"``. Its termination
-    tests (``ftol``/``xtol``) also fire when it rejects every step, returning
+    Levenberg-Marquardt (``levenberg.py``). Its termination tests
+    (``ftol``/``xtol``) also fire when it rejects every step, returning
     ``x0`` as if converged; so the result is accepted only where it is
     stationary (:func:`gauss_newton_promise` below :data:`STATIONARY_RTOL`).
     When it is not, the solve is staged, as Tsai (1987) does in closed form
@@ -310,7 +473,7 @@ def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 100) -> Bundl
     nfev = int(res.nfev)
     promise = np.inf
     if res.status > 0 and not np.any(np.abs(res.fun) >= _PENALTY):
-        promise = gauss_newton_promise(np.asarray(res.jac), res.fun)
+        promise = gauss_newton_promise(np.asarray(res.jac), res.fun, problem.structure)
     if not promise < STATIONARY_RTOL and problem.model.free_dist:
         held = everything.copy()
         held[len(problem.model.intrinsic_names) : problem.n_camera] = False
@@ -320,7 +483,7 @@ def refine(problem: BundleProblem, x0: np.ndarray, max_nfev: int = 100) -> Bundl
         nfev += int(ra.nfev) + int(res.nfev)
         promise = np.inf
         if res.status > 0 and not np.any(np.abs(res.fun) >= _PENALTY):
-            promise = gauss_newton_promise(np.asarray(res.jac), res.fun)
+            promise = gauss_newton_promise(np.asarray(res.jac), res.fun, problem.structure)
     if res.status <= 0:
         raise CalibDidNotConvergeError(f"bundle adjustment failed: {res.message}")
     if np.any(np.abs(res.fun) >= _PENALTY):

@@ -45,11 +45,22 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse
 
+from .blocks import BlockStructure
 from .errors import DegenerateViewsError
 
 #: The normalised normal matrix is rank-deficient (the data do not determine
 #: the parameters) when its reciprocal condition number is below this.
 RCOND_MIN = 1e-14
+
+
+def gram(J: np.ndarray, data, weights: np.ndarray | None = None) -> np.ndarray:
+    """``Jᵀ diag(weights) J`` of an n-column bundle Jacobian of ``data``'s
+    points, from its blocks (``calib.blocks``: n - 6 G camera columns, then
+    6 per pose group); directly where ``data`` has no pose groups."""
+    if getattr(data, "view_group", None) is None:
+        return J.T @ (J if weights is None else J * weights[:, None])
+    structure = BlockStructure.of_bundle(J.shape[1] - 6 * data.n_groups, data.view_group[data.point_view], data.n_groups)
+    return structure.gram(J, weights)
 
 
 def window_correlation(points: np.ndarray, window_px: float) -> np.ndarray:
@@ -64,22 +75,27 @@ def correlated_information(J: np.ndarray, data) -> np.ndarray:
     """``J^T R J`` (n, n) for the weighted-residual Jacobian J (M, n) of the
     points of ``data`` (:class:`calib.views.ViewData`), with R from the
     window overlap, ``points_per_independent`` and the common-level noise
-    (module docstring)."""
+    (module docstring). R is block-diagonal by hole, and a hole's rows of J
+    are non-zero only in the camera's and its own pose's columns: each
+    block is computed on those."""
     J = J.toarray() if scipy.sparse.issparse(J) else np.asarray(J)
     windows = data.hole_window_px if data.hole_window_px is not None else np.zeros(len(data.hole_slices))
     diag = ~(windows > 0)[data.point_hole]
-    Jd = J[diag] * np.sqrt(data.point_per_independent[diag])[:, None]
-    B = Jd.T @ Jd
-    for h in np.flatnonzero(windows > 0):
-        s = data.hole_slices[h]
-        Jh = J[s]
-        B += Jh.T @ (window_correlation(data.points[s], windows[h]) @ Jh)
+    B = gram(J, data, np.where(diag, data.point_per_independent, 0.0))
+    A = None
     if data.point_common_gain is not None:
         # (G / sigma) S per point and level, then per hole (J_h^T a)(a^T J_h)
         A = data.point_common_gain / data.point_sigma[:, None] * data.hole_common_sigma[data.point_hole]
-        for s in data.hole_slices:
-            P = J[s].T @ A[s]  # (n, k)
-            B += P @ P.T
+    for h, s in enumerate(data.hole_slices):
+        cols = np.flatnonzero(np.any(J[s] != 0, axis=0))
+        Jh = J[s][:, cols]
+        block = np.zeros((len(cols), len(cols)))
+        if windows[h] > 0:
+            block += Jh.T @ (window_correlation(data.points[s], windows[h]) @ Jh)
+        if A is not None:
+            P = Jh.T @ A[s]  # (n_h, k)
+            block += P @ P.T
+        B[np.ix_(cols, cols)] += block
     return B
 
 
@@ -98,8 +114,8 @@ def parameter_covariance(
     through ``W J`` (:mod:`calib.whiten`).
     Raises :class:`DegenerateViewsError` naming the worst-determined parameter
     when ``J^T J`` is (numerically) singular."""
-    J = jacobian
-    JTJ = (J.T @ J).toarray() if scipy.sparse.issparse(J) else J.T @ J
+    J = jacobian.toarray() if scipy.sparse.issparse(jacobian) else np.asarray(jacobian)
+    JTJ = J.T @ J if data is None else gram(J, data)
     m, n = J.shape
     if m <= n:
         raise DegenerateViewsError(f"{m} residuals for {n} parameters: the calibration is not determined")
@@ -115,7 +131,6 @@ def parameter_covariance(
     Hinv = ((V / w) @ V.T) / np.outer(dscale, dscale)
     if data is None:
         return s2 * Hinv, s2
-    Jd = J.toarray() if scipy.sparse.issparse(J) else np.asarray(J)
-    B = correlated_information(Jd if whitening is None else whitening.apply(Jd), data)
+    B = correlated_information(J if whitening is None else whitening.apply(J), data)
     cov = Hinv @ B @ Hinv
     return s2 * 0.5 * (cov + cov.T), s2

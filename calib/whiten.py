@@ -54,11 +54,13 @@ class CommonModeWhitening:
         r = np.asarray(r, dtype=np.float64)
         flat = r.reshape(len(r), -1)
         n_holes, k = self.shrink.shape
+        # each hole's points are contiguous (calib.views.flatten_views): one
+        # reduceat per mode sums them
+        starts = np.searchsorted(self.point_hole, np.arange(n_holes))
         out = flat.copy()
         for j in range(k):
             u = self.basis[:, j]
-            proj = np.zeros((n_holes, flat.shape[1]))
-            np.add.at(proj, self.point_hole, u[:, None] * flat)
+            proj = np.add.reduceat(u[:, None] * flat, starts, axis=0)
             out += u[:, None] * (self.shrink[:, j, None] * proj)[self.point_hole]
         return out.reshape(r.shape)
 
@@ -68,6 +70,8 @@ def common_mode_whitening(data) -> CommonModeWhitening | None:
     no hole carries common-mode gains."""
     if data.point_common_gain is None or not np.any(data.hole_common_sigma > 0):
         return None
+    if np.any(np.diff(data.point_hole) < 0):
+        raise ValueError("the points of each hole must be contiguous and in hole order")
     k = data.point_common_gain.shape[1]
     basis = np.zeros((len(data.points), k))
     shrink = np.zeros((len(data.hole_slices), k))
