@@ -18,7 +18,8 @@ its normal and the camera rolled about its axis. Two view sets (``VIEW_SETS``):
 
 Turning the plate about its normal alone does not turn its tilt axis in the
 camera frame. Poses whose holes come within ``MARGIN_PX`` of the image border
-are redrawn.
+are redrawn (nothing else: identification holds at every pose of the
+set, ``bench/bench_identify.py``).
 
 Only the linear radiance is cached (``.cache/bench_calib/<hash>.npz``, the hash
 of the scene, spp, seed and variant): the sensor noise is re-applied per draw
@@ -35,7 +36,6 @@ from pathlib import Path
 
 import numpy as np
 
-import estimate
 import render
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,22 +84,13 @@ def view_pose(plate: render.PlateSpec, tilt_deg: float, distance_mm: float, phi_
     return roll.compose(look.compose(turn))
 
 
-def _fits(scene: render.Scene) -> bool:
-    """Every hole inside the image, and the grid identifiable from the holes'
-    true centres (``estimate.identify_grid`` fails on some views near 60
-    degrees, where it settles on a sheared lattice basis; see the report)."""
+def holes_inside(scene: render.Scene, margin_px: float = MARGIN_PX) -> bool:
+    """Every hole's front rim at least ``margin_px`` inside the image
+    (detection rejects blobs cut by the border)."""
     truth = render.frame_truth(scene, n_points=64)
     pts = np.concatenate([h.front_boundary_px for h in truth.holes])
     w, h = scene.camera.width, scene.camera.height
-    if not np.all((pts > MARGIN_PX) & (pts < np.array([w - 1, h - 1]) - MARGIN_PX)):
-        return False
-    view = RenderedView(scene, np.empty(0), scene.plate_to_camera.R, scene.plate_to_camera.t, 0.0, 0.0)
-    centres = np.array([hole.front_boundary_px.mean(0) for hole in truth.holes])
-    try:
-        ids = estimate.identify_grid(centres, scene.plate.rows, scene.plate.cols, x_axis_px=view.x_axis_px).ids
-    except estimate.EstimateError:
-        return False
-    return bool(np.array_equal(ids, np.array([hole.id for hole in truth.holes])))
+    return bool(np.all((pts > margin_px) & (pts < np.array([w - 1, h - 1]) - margin_px)))
 
 
 #: How far the back light extends beyond the plate (mm). The default 30 mm
@@ -132,7 +123,7 @@ def draw_scenes(thickness_mm: float, n_views: int, seed: int, view_set: str = "a
             d = rng.uniform(650.0, 900.0)
             pose = view_pose(base.plate, tilt, d, rng.uniform(0.0, 360.0), rng.uniform(-roll, roll))
             scene = base.with_camera(pose=pose)
-            if _fits(scene):
+            if holes_inside(scene):
                 out.append((scene, float(tilt), float(d)))
                 break
     return out

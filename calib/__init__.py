@@ -16,7 +16,7 @@ exact truth: ``synthetic.py``. Imports :mod:`estimate`, never ``render`` or
 ``experiments``. Conventions: ``docs/conventions.md``.
 """
 
-from .calibration import Calibration
+from .calibration import Calibration, LeftOutView
 from .cli import calibrate_files, cli_calibrate
 from .core import calibrate_from_edges
 from .errors import (
@@ -30,12 +30,14 @@ from .errors import (
 )
 from .front_door import calibrate
 from .images import (
+    MIN_VIEWS,
     DetectedView,
     calibrate_detected,
     calibrate_images,
     detect_view,
     detect_views,
     edge_view,
+    identify_views,
     views_from_images,
 )
 from .model import DistortionModel
@@ -54,6 +56,8 @@ __all__ = [
     "DegenerateViewsError",
     "ImageSizeMismatchError",
     "InvalidCalibInputError",
+    "LeftOutView",
+    "MIN_VIEWS",
     "Plate",
     "SyntheticSet",
     "TooFewViewsError",
@@ -71,6 +75,7 @@ __all__ = [
     "detect_views",
     "edge_view",
     "front_arc_mask",
+    "identify_views",
     "predicted_rims",
     "random_poses",
     "rodrigues",

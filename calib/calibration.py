@@ -31,6 +31,15 @@ from .errors import InvalidCalibInputError
 FORMAT = "circlepose.calibration/1"
 
 
+@dataclass(frozen=True)
+class LeftOutView:
+    """An image :func:`calib.calibrate_images` could not use: its name and why
+    (e.g. its holes could not be identified on the plate's grid)."""
+
+    name: str
+    reason: str
+
+
 @dataclass
 class Calibration:
     """A calibrated camera.
@@ -51,8 +60,13 @@ class Calibration:
     per_view_rms_px : (V,) RMS residual of each view, pixels.
     rms_px : RMS residual of all points, pixels.
     view_names, view_groups : per view.
-    residual_sigma_px : ``s``, the fitted scale of the point sigmas.
-    info : free-form notes (solver report, initial value, plate).
+    residual_sigma_px : ``s``, the ratio of the residuals to their modelled
+        noise (``sqrt(chi^2 / (m - n))``); the covariance is scaled by its
+        square (``calib.covariance``).
+    info : free-form notes (solver report, initial value, plate, per-view
+        identification).
+    left_out : the images that were not used, each with its reason
+        (:class:`LeftOutView`); empty for a calibration from edge views.
     """
 
     K: np.ndarray
@@ -70,6 +84,7 @@ class Calibration:
     view_groups: list[int] = field(default_factory=list)
     residual_sigma_px: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
+    left_out: list[LeftOutView] = field(default_factory=list)
 
     # -- views ---------------------------------------------------------------
     @property
@@ -108,11 +123,14 @@ class Calibration:
         return out
 
     def residual_table(self) -> str:
-        """A per-view table of RMS residuals (pixels), plain text."""
+        """A per-view table of RMS residuals (pixels), plain text, then the
+        images left out with their reasons."""
         lines = [f"{'view':<24} {'group':>5} {'RMS px':>9}"]
         for name, g, r in zip(self.view_names, self.view_groups, self.per_view_rms_px):
             lines.append(f"{name:<24} {g:>5d} {r:>9.4f}")
         lines.append(f"{'all':<24} {'':>5} {self.rms_px:>9.4f}")
+        for v in self.left_out:
+            lines.append(f"{v.name:<24} left out: {v.reason}")
         return "\n".join(lines)
 
     # -- files ---------------------------------------------------------------
@@ -150,6 +168,7 @@ def _to_jsonable(cal: Calibration) -> dict:
         "parameter_names": list(cal.parameter_names),
         "covariance": np.asarray(cal.covariance).tolist(),
         "info": cal.info,
+        "left_out_views": [{"name": v.name, "reason": v.reason} for v in cal.left_out],
     }
 
 
@@ -167,7 +186,8 @@ def _json_default(o):
 
 
 def load_json(path: str | Path) -> Calibration:
-    """Read a calibration written by :func:`save_json`.
+    """Read a calibration written by :func:`save_json` (files without
+    ``left_out_views``, written before it existed, read as none left out).
 
     Raises :class:`InvalidCalibInputError` for a file of another format.
     """
@@ -191,6 +211,7 @@ def load_json(path: str | Path) -> Calibration:
         view_groups=[int(v["group"]) for v in views],
         residual_sigma_px=float(d["residual_sigma_px"]),
         info=d.get("info", {}),
+        left_out=[LeftOutView(v["name"], v["reason"]) for v in d.get("left_out_views", [])],
     )
 
 
@@ -213,4 +234,4 @@ def save_opencv_yaml(cal: Calibration, path: str | Path) -> None:
         fs.release()
 
 
-__all__ = ["Calibration", "save_json", "load_json", "save_opencv_yaml", "FORMAT"]
+__all__ = ["Calibration", "LeftOutView", "save_json", "load_json", "save_opencv_yaml", "FORMAT"]

@@ -3,7 +3,9 @@
 :func:`cli_calibrate` reads the images (16-bit PNG/TIFF or any format OpenCV
 reads; colour is converted to grey), runs :func:`calib.calibrate_images` with a
 tqdm progress bar, writes the JSON (``out_path``) and an OpenCV FileStorage
-YAML beside it (same name, ``.yaml``), and prints the per-view residual table.
+YAML beside it (same name, ``.yaml``), and prints per view what happened to
+it (:func:`view_report`): its RMS residual and how its grid was oriented, or
+why it was left out.
 """
 
 from __future__ import annotations
@@ -50,8 +52,24 @@ def cli_calibrate(
     out = Path(out_path)
     cal.save(out)
     cal.save_opencv_yaml(out.with_suffix(".yaml"))
-    print(cal.residual_table(), file=sys.stdout)
+    print(view_report(cal), file=sys.stdout)
     return cal
+
+
+def view_report(cal: Calibration) -> str:
+    """Per image, plain text: the residual table (used views, RMS px; the
+    left-out ones with their reasons, ``Calibration.residual_table``), then
+    each used view's grid orientation (the image direction taken as the
+    plate's +x and the hint's angle to it, ``estimate.GridOrientation``)."""
+    lines = [cal.residual_table()]
+    ident = cal.info.get("identification", {})
+    if ident:
+        lines.append("grid orientation (plate +x in the image; angle to the x_axis_px hint):")
+        for name, o in ident.items():
+            x = o["x_axis_px"]
+            lines.append(f"{name:<24} +x ({x[0]:+.2f}, {x[1]:+.2f}), {o['hint_angle_deg']:.0f} deg from the hint, "
+                         f"axes by {o['axes_from']}, {o['labellings']} labellings")
+    return "\n".join(lines)
 
 
 def calibrate_files(image_paths: Sequence[str | Path], plate: str | Path, out: str | Path) -> Path:

@@ -25,7 +25,7 @@ from .calibration import Calibration
 from .centres import refine_centres
 from .covariance import parameter_covariance
 from .errors import InvalidCalibInputError
-from .initial import InitialCalibration, initial_calibration
+from .initial import InitialCalibration, initial_calibration, initial_from_calibration
 from .model import DistortionModel
 from .plate import Plate, as_plate
 from .rotation import rodrigues
@@ -93,6 +93,7 @@ def calibrate_from_edges(
     max_nfev: int = 100,
     weighting: str = "gls",
     estimate_thickness: bool = False,
+    start: Calibration | None = None,
 ) -> Calibration:
     """Calibrate from the edge points of identified holes.
 
@@ -115,6 +116,10 @@ def calibrate_from_edges(
         points on back-rim arcs: ``info["thickness_mm"]`` and
         ``std["thickness_mm"]``. Views with front-rim arcs only do not
         determine it (:class:`DegenerateViewsError`, no point depends on it).
+    start : an earlier calibration of the same views to start the conic
+        bundle from, instead of OpenCV's on ellipse centres (the rim passes
+        of :func:`calib.calibrate_detected`: the edges moved by hundredths of
+        a pixel, and the bundle converges in a few steps from there).
 
     Returns
     -------
@@ -145,6 +150,8 @@ def calibrate_from_edges(
     if estimate_thickness and (method != "conics" or not T > 0):
         raise InvalidCalibInputError("estimate_thickness needs method 'conics' and a start value thickness_mm > 0")
     data = flatten_views(views, plate)
+    if start is not None and method == "conics":
+        return _bundle(data, cam, initial_from_calibration(data, start), T, max_nfev, weighting, estimate_thickness)
     init = initial_calibration(data, cam)
     if method == "opencv":
         if init.method != "opencv":

@@ -18,11 +18,19 @@ detector's ``points_per_independent`` and its common grey-level gains.
 
 On a thick plate the edges are then detected again on the rims the
 calibration predicts (:func:`calibrate_detected`, ``rims.py``) and the
-calibration repeated: the measuring chain's rim passes, for all holes at once.
+calibration repeated: the measuring chain's rim passes, for all holes at once,
+each pass's bundle started from the last one's result, and no further pass
+once the rims have settled (:data:`RIM_SETTLED_PX`).
+
+An image whose holes cannot be detected, identified or edged is left out of
+:func:`calibrate_images` with its reason (``Calibration.left_out``), as long
+as :data:`MIN_VIEWS` (or the caller's ``min_views``) remain; below that the
+calibration stops with :class:`TooFewViewsError` listing every image's reason.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -31,15 +39,27 @@ import numpy as np
 import estimate
 from estimate import GradientOptions, MomentOptions
 
-from .calibration import Calibration
+from .calibration import Calibration, LeftOutView
 from .core import calibrate_from_edges
-from .errors import ImageSizeMismatchError, InvalidCalibInputError, UnidentifiedHolesError
+from .errors import ImageSizeMismatchError, InvalidCalibInputError, TooFewViewsError, UnidentifiedHolesError
 from .plate import Plate, as_plate
 from .rims import ARCS, front_arc_mask, predicted_rims
 from .views import View
 
 #: Edge detector options as the entries take them.
 EdgeOptions = MomentOptions | GradientOptions | Mapping[str, Any] | None
+
+#: Fewest usable images :func:`calibrate_images` calibrates from: two views
+#: of a plane in different orientations determine fx, fy, cx, cy and the
+#: distortion (Zhang 2000, Sec. 3.1: each view gives two constraints on the
+#: image of the absolute conic); a model with skew needs three.
+MIN_VIEWS = 2
+#: The rim passes stop early once the rims the calibration predicts move by
+#: less than this (px, the largest Sampson distance of the previous pass's
+#: rims to the new ones over all holes): the detector's geometry then no
+#: longer changes its edges measurably (a rim 0.01 px off changes the local
+#: normal by < 1e-3 rad).
+RIM_SETTLED_PX = 0.01
 
 
 def _check_sizes(images: Sequence[np.ndarray], names: Sequence[str]) -> tuple[int, int]:
@@ -66,6 +86,9 @@ class DetectedView:
     blobs: dict
     options: EdgeOptions = None
     name: str = ""
+    #: The grid identification (``estimate.GridIdentification``: its
+    #: ``orientation`` says how the plate frame was laid on the image).
+    identification: Any = None
 
 
 def detect_view(
@@ -96,7 +119,7 @@ def detect_view(
     except estimate.InvalidInputError as exc:
         raise InvalidCalibInputError(f"{name}: bad edge options: {exc}") from exc
     blobs = {(int(r), int(c)): b for b, (r, c) in zip(det.blobs, np.asarray(gid.ids)) if r >= 0}
-    return DetectedView(img, blobs, options, name)
+    return DetectedView(img, blobs, options, name, gid)
 
 
 def edge_view(det: DetectedView, edge_method: str = "moment", rims: dict | None = None, arcs: str = "front") -> View:
@@ -227,6 +250,49 @@ def views_from_images(
     return [edge_view(d, edge_method) for d in dets]
 
 
+def identify_views(
+    images: Iterable[np.ndarray],
+    plate: Plate,
+    names: Sequence[str] | None = None,
+    edge_method: str = "moment",
+    progress=None,
+    x_axis_px=None,
+    edge_options: EdgeOptions = None,
+) -> tuple[list[DetectedView], list[LeftOutView]]:
+    """Each image detected and identified (:func:`detect_view`), the ones
+    where that fails left out: (detected views, the left-out images with
+    their reasons). Arguments as :func:`views_from_images`; images of
+    different sizes are still an error."""
+    images = [np.asarray(im) for im in images]
+    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
+    _check_sizes(images, names)
+    it = zip(images, names, _x_axes(x_axis_px, len(images)))
+    if progress is not None:
+        it = progress(it, total=len(images), desc="detecting holes", unit="image")
+    dets, left_out = [], []
+    for im, nm, ax in it:
+        try:
+            dets.append(detect_view(im, plate, nm, edge_method, ax, edge_options))
+        except (UnidentifiedHolesError, InvalidCalibInputError) as exc:
+            left_out.append(LeftOutView(nm, _reason(exc, nm)))
+    return dets, left_out
+
+
+def _reason(exc: Exception, name: str) -> str:
+    """An error's message without the view's name it starts with."""
+    return str(exc).removeprefix(f"{name}: ")
+
+
+def _rims_moved_px(old: list, new: list) -> float:
+    """Largest first-order distance (px) of the rims ``old`` (RimPairs) from
+    ``new``, over both rims of every hole."""
+    worst = 0.0
+    for a, b in zip(old, new):
+        for ca, cb in ((a.front, b.front), (a.back, b.back)):
+            worst = max(worst, float(np.max(np.abs(cb.sampson_distance(ca.boundary_points(36))))))
+    return worst
+
+
 def calibrate_detected(
     dets: Sequence[DetectedView],
     plate: Plate,
@@ -240,44 +306,72 @@ def calibrate_detected(
 ) -> Calibration:
     """Calibrate from detected images, alternating edge detection and
     calibration (``calib/rims.py``): edges on each hole's coarse ellipse,
-    calibrate, then ``rim_passes`` times (default ``estimate.RIM_PASSES``, the
-    measuring chain's count, on a thick plate, 0 on a thin one) edges on the rims the calibration
-    predicts, corners dropped, and calibrate again. ``thickness_mm`` (default
-    the plate's) is the two-rim model's, for the bundle and the rims alike;
+    calibrate, then up to ``rim_passes`` times (default ``estimate.RIM_PASSES``,
+    the measuring chain's count, on a thick plate, 0 on a thin one) edges on
+    the rims the calibration predicts, corners dropped, and calibrate again,
+    from the last pass's result; a pass after which the rims moved by less
+    than :data:`RIM_SETTLED_PX` is the last. ``thickness_mm`` (default the
+    plate's) is the two-rim model's, for the bundle and the rims alike;
     ``first_views`` are the first edges if the caller has them (``edge_view``
     of each of ``dets``); keyword arguments go to
-    :func:`calib.calibrate_from_edges`. The result's
-    ``info["rim_passes"]`` lists each pass's fx, fy, cx, cy and RMS residual."""
+    :func:`calib.calibrate_from_edges`. The result's ``info["rim_passes"]``
+    lists each pass's fx, fy, cx, cy, RMS residual and how far its rims
+    moved (``rims_moved_px``), ``info["seconds"]`` the time spent on edges
+    and on the bundle."""
     plate = as_plate(plate)
     T = plate.thickness_mm if thickness_mm is None else float(thickness_mm)
     # The rims come from the bundle's poses; the OpenCV baseline and the
     # centre method keep their own (first) edges unless asked.
-    default = estimate.RIM_PASSES if T > 0 and kw.get("method", "conics") == "conics" else 0
+    conics = kw.get("method", "conics") == "conics"
+    default = estimate.RIM_PASSES if T > 0 and conics else 0
     n_pass = default if rim_passes is None else int(rim_passes)
     if n_pass < 0:
         raise InvalidCalibInputError(f"rim_passes must be >= 0, got {rim_passes}")
+    clock = {"edges": 0.0, "bundle": 0.0}
+    t0 = time.process_time()
     views = list(first_views) if first_views is not None else [edge_view(d, edge_method) for d in dets]
+    clock["edges"] += time.process_time() - t0
     if len(views) != len(dets):
         raise InvalidCalibInputError(f"{len(views)} first views for {len(dets)} detected images")
+    t0 = time.process_time()
     cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, **kw)
+    clock["bundle"] += time.process_time() - t0
     history = [_pass_summary(cal)]
     if kw.get("estimate_thickness") and arcs != "both":
         # Front-rim arcs alone do not see the thickness: the rim passes hold
         # the first calibration's estimate (from the whole apertures).
         T = float(cal.info["thickness_mm"])
         kw = dict(kw, estimate_thickness=False)
+    used_rims = None
     for _ in range(n_pass):
         T = float(cal.info.get("thickness_mm", T))
-        views = []
-        for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs):
-            labels = list(d.blobs)
-            rims = predicted_rims(cal.K, cal.dist_coeffs, rv, tv, plate, labels, T)
-            views.append(edge_view(d, edge_method, dict(zip(labels, rims)), arcs))
-        cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, **kw)
+        rims = [predicted_rims(cal.K, cal.dist_coeffs, rv, tv, plate, list(d.blobs), T)
+                for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs)]
+        if used_rims is not None:
+            moved = max(_rims_moved_px(a, b) for a, b in zip(used_rims, rims))
+            history[-1]["rims_moved_px"] = moved
+            if moved < RIM_SETTLED_PX:
+                break
+        t0 = time.process_time()
+        views = [edge_view(d, edge_method, dict(zip(list(d.blobs), r)), arcs) for d, r in zip(dets, rims)]
+        clock["edges"] += time.process_time() - t0
+        t0 = time.process_time()
+        cal = calibrate_from_edges(views, plate, model=model, thickness_mm=T, start=cal if conics else None, **kw)
+        clock["bundle"] += time.process_time() - t0
         history.append(_pass_summary(cal))
+        used_rims = rims
+    if used_rims is not None and "rims_moved_px" not in history[-1]:
+        rims = [predicted_rims(cal.K, cal.dist_coeffs, rv, tv, plate, list(d.blobs), T)
+                for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs)]
+        history[-1]["rims_moved_px"] = max(_rims_moved_px(a, b) for a, b in zip(used_rims, rims))
     cal.info["rim_passes"] = history
     cal.info["edge_method"] = edge_method
-    cal.info["arcs"] = arcs if n_pass else "all (no rim pass)"
+    cal.info["arcs"] = arcs if len(history) > 1 else "all (no rim pass)"
+    cal.info["seconds"] = {**{f"{k}_cpu": v for k, v in clock.items()}}
+    cal.info["identification"] = {
+        d.name: d.identification.orientation.to_dict()
+        for d in dets if d.identification is not None and d.identification.orientation is not None
+    }
     return cal
 
 
@@ -296,14 +390,47 @@ def calibrate_images(
     edge_options: EdgeOptions = None,
     rim_passes: int | None = None,
     arcs: str = "front",
+    min_views: int | None = None,
     **kw,
 ) -> Calibration:
-    """Calibrate from grey-level images of the back-lit plate: detect and
-    identify the holes (:func:`detect_views`; ``x_axis_px`` and
-    ``edge_options`` as :func:`views_from_images`), then
-    :func:`calibrate_detected` (edges, calibration, and on a thick plate
-    ``rim_passes`` re-detections on the calibrated rims); keyword arguments
-    go to :func:`calib.calibrate_from_edges`."""
+    """Calibrate from grey-level images of the back-lit plate: detect,
+    identify and edge the holes of each image (:func:`identify_views`;
+    ``x_axis_px`` and ``edge_options`` as :func:`views_from_images`), leaving
+    out the images where that fails (``Calibration.left_out``, with the
+    reasons), then :func:`calibrate_detected` (edges, calibration, and on a
+    thick plate ``rim_passes`` re-detections on the calibrated rims);
+    keyword arguments go to :func:`calib.calibrate_from_edges`.
+
+    Raises
+    ------
+    TooFewViewsError
+        Fewer than ``min_views`` images usable (default :data:`MIN_VIEWS`,
+        one more for a model with skew); the message lists why each
+        image was left out.
+    """
     plate = as_plate(plate)
-    dets = detect_views(images, plate, names, edge_method, progress, x_axis_px, edge_options)
-    return calibrate_detected(dets, plate, model, edge_method, rim_passes, arcs=arcs, **kw)
+    need = (MIN_VIEWS + int(str(model).endswith("+skew"))) if min_views is None else int(min_views)
+    t0 = time.process_time()
+    found, left_out = identify_views(images, plate, names, edge_method, progress, x_axis_px, edge_options)
+    t_detect = time.process_time() - t0
+    t0 = time.process_time()
+    dets, first = [], []
+    for d in found:
+        try:
+            first.append(edge_view(d, edge_method))
+        except (UnidentifiedHolesError, InvalidCalibInputError) as exc:
+            left_out.append(LeftOutView(d.name, _reason(exc, d.name)))
+            continue
+        dets.append(d)
+    t_edges = time.process_time() - t0
+    if len(dets) < need:
+        why = "; ".join(f"{v.name}: {v.reason}" for v in left_out)
+        raise TooFewViewsError(
+            f"{len(dets)} of {len(dets) + len(left_out)} images usable, at least {need} needed; left out: {why}"
+        )
+    cal = calibrate_detected(dets, plate, model, edge_method, rim_passes, arcs=arcs, first_views=first, **kw)
+    cal.left_out = left_out
+    seconds = cal.info["seconds"]
+    seconds["detection_cpu"] = t_detect
+    seconds["edges_cpu"] += t_edges
+    return cal

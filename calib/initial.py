@@ -160,6 +160,27 @@ def _from_dlt(data: ViewData, centres: np.ndarray) -> InitialCalibration:
     return InitialCalibration(K, np.zeros(5), rv[None], t[None], "dlt", float("nan"), np.full(data.n_views, np.nan), None, np.tile(rv, (data.n_views, 1)), view_t)
 
 
+def initial_from_calibration(data: ViewData, start) -> InitialCalibration:
+    """The initial value taken from an earlier calibration ``start``
+    (:class:`calib.Calibration`) of the same views (the rim passes of
+    ``calib/images.py``: each pass starts where the last one ended): its K,
+    distortion and each pose group's pose (from the group's first view).
+
+    Raises :class:`InvalidCalibInputError` where ``start`` has another number of views.
+    """
+    if len(start.rvecs) != data.n_views:
+        raise InvalidCalibInputError(f"the start calibration has {len(start.rvecs)} views, the data {data.n_views}")
+    rv, tv = np.asarray(start.rvecs, float), np.asarray(start.tvecs, float)
+    grv, gtv = np.zeros((data.n_groups, 3)), np.zeros((data.n_groups, 3))
+    for g in range(data.n_groups):
+        v = int(np.flatnonzero(data.view_group == g)[0])
+        R, _ = cv2.Rodrigues(rv[v])
+        grv[g], gtv[g] = rv[v], tv[v] - R @ data.offsets[v]
+    return InitialCalibration(np.asarray(start.K, float).copy(), np.asarray(start.dist_coeffs, float).copy(), grv, gtv,
+                              "previous calibration", float(start.rms_px), np.asarray(start.per_view_rms_px, float),
+                              None, rv, tv)
+
+
 def initial_calibration(data: ViewData, model: DistortionModel) -> InitialCalibration:
     """Check that the views determine the camera, then compute the initial value:
     ``cv2.calibrateCamera`` on ellipse centres when there are two or more pose

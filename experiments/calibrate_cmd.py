@@ -7,19 +7,25 @@ from typing import Sequence
 
 import calib
 
-from .errors import MissingComponentError
+from .errors import ExperimentError, MissingComponentError
 
 #: Names tried, in order, for calib's command-line entry point.
 ENTRY_POINTS = ("calibrate_files", "run_cli", "calibrate_cli")
 
 
 def run_calibrate(images: Sequence[Path], plate: Path, out: Path) -> Path:
-    """Calibrate from ``images`` of ``plate`` and write ``out``; raises
-    :class:`MissingComponentError` while :mod:`calib` has no entry point."""
+    """Calibrate from ``images`` of ``plate`` and write ``out`` (calib prints
+    per image its residual or why it was left out); raises
+    :class:`MissingComponentError` while :mod:`calib` has no entry point, and
+    :class:`ExperimentError` with calib's reason (e.g. each left-out image's)
+    where the calibration fails."""
     for name in ENTRY_POINTS:
         fn = getattr(calib, name, None)
         if fn is not None:
-            result = fn([Path(p) for p in images], Path(plate), Path(out))
+            try:
+                result = fn([Path(p) for p in images], Path(plate), Path(out))
+            except calib.CalibError as exc:
+                raise ExperimentError(f"calibration failed: {exc}") from exc
             return Path(result) if result is not None else Path(out)
     raise MissingComponentError(
         "calib has no command-line entry point yet (looked for calib."

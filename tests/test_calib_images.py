@@ -51,7 +51,9 @@ def test_cli_calibrate_writes_json_and_yaml(tmp_path, capsys):
 
     s, _, images = _image_set()
     paths = []
-    for i, img in enumerate(images[1:]):  # two views suffice for k1k2 and keep the test short
+    blank = np.full_like(images[0], 0.05)
+    blank[100:140, 200:260] = 0.9  # one bright blob: no grid
+    for i, img in enumerate([images[1], blank, images[2]]):  # two views suffice for k1k2 and keep the test short
         p = tmp_path / f"v{i}.png"
         cv2.imwrite(str(p), np.round(img * 65535).astype(np.uint16))
         paths.append(p)
@@ -62,4 +64,21 @@ def test_cli_calibrate_writes_json_and_yaml(tmp_path, capsys):
     assert loaded.fx == cal.fx
     # two views: the CLI's wiring is under test here, the accuracy above
     assert abs(loaded.fx - s.camera.K[0, 0]) < 4 * cal.std["fx"] + 0.02
-    assert "v1.png" in capsys.readouterr().out
+    # the view without a grid is left out, with its reason, in the result, the file and the printout
+    assert loaded.view_names == ["v0.png", "v2.png"] and [v.name for v in loaded.left_out] == ["v1.png"]
+    assert "cannot be identified" in loaded.left_out[0].reason and "not a hole" in loaded.left_out[0].reason
+    printed = capsys.readouterr().out
+    assert "v2.png" in printed and "v1.png" in printed and "left out" in printed and "+x (" in printed
+
+
+def test_too_few_identifiable_images_is_a_typed_error_naming_each_reason():
+    s, _, images = _image_set()
+    blank = np.full_like(images[0], 0.05)
+    with np.errstate(all="ignore"):
+        try:
+            calib.calibrate_images([images[0], blank], s.plate, names=["good", "blank"], edge_options={"blur_px": 0.0})
+        except calib.TooFewViewsError as exc:
+            msg = str(exc)
+        else:
+            raise AssertionError("calibrated from one usable image")
+    assert "1 of 2 images usable, at least 2 needed" in msg and "blank: " in msg and "constant" in msg
