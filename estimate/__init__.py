@@ -28,6 +28,7 @@ from .chain import (
     Blob,
     Detections,
     GridIdentification,
+    GridOrientation,
     MeasureFailure,
     Measurement,
     Measurements,
@@ -156,7 +157,7 @@ __all__ = [
     "ApertureBoundary", "visible_aperture", "aperture_arcs", "rim_circles", "FRONT_RIM", "BACK_RIM", "DROPPED",
     "RimSplit", "split_rims", "TwoRimFit", "fit_two_rim_pose", "common_mode_covariance",
     # measuring chain
-    "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "identify_grid",
+    "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "GridOrientation", "identify_grid",
     "Measurement", "Measurements", "MeasureFailure", "PlateNormal", "measure", "plate_normal", "distorted_rims",
     "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
 ]

@@ -222,3 +222,15 @@ def test_perspective_size_gradient_is_not_an_area_outlier():
     areas = [b.area_px for b in det.blobs]
     assert len(det.blobs) == 24 and max(areas) / np.median(areas) > 1.8 and min(areas) / np.median(areas) < 0.4, (
         len(det.blobs), [r.reason for r in det.rejected])
+
+
+def test_measure_returns_the_identification_with_its_orientation():
+    from estimate import Camera, Target, measure
+
+    rc, uv = perspective_grid(3, 4)
+    img = plate_image([tuple(p) for p in uv], 7.0)
+    ms = measure(img, Camera(np.array([[900.0, 0, 130], [0, 900.0, 100], [0, 0, 1]]), (0, 0, 0, 0, 0), (260, 200)),
+                 Target(rows=3, cols=4, pitch_x_mm=37.0, pitch_y_mm=37.0, hole_radius_mm=6.0, thickness_mm=0.0))
+    o = ms.identification.orientation
+    assert sorted(m.hole for m in ms) == sorted(map(tuple, rc))
+    assert o.labellings == 2 and o.x_axis_px[0] > 0.9 and o.hint_angle_deg < 15

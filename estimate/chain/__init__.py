@@ -10,14 +10,14 @@ view are written once in ``recipe.py``; the outputs are in ``results.py``.
 """
 
 from .detect import Blob, Detections, Rejection, detect_holes
-from .grid import GridIdentification, identify_grid
+from .grid import GridIdentification, GridOrientation, identify_grid
 from .measuring import measure, plate_normal, pose_covariance
 from .recipe import RIM_PASSES, corner_mask, image_edge_options, rim_images, support_radius_px, undistort_edges
 from .results import MeasureFailure, Measurement, Measurements, PlateNormal, effective_sigma_px
 from .thick import distorted_rims
 
 __all__ = [
-    "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "identify_grid",
+    "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "GridOrientation", "identify_grid",
     "measure", "plate_normal", "pose_covariance", "Measurement", "Measurements", "MeasureFailure", "PlateNormal",
     "effective_sigma_px", "distorted_rims", "RIM_PASSES", "corner_mask", "image_edge_options", "rim_images",
     "support_radius_px", "undistort_edges",

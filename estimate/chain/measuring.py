@@ -189,8 +189,10 @@ def measure(
         coeffs = np.zeros_like(coeffs)
     polarity = plate.polarity if polarity is None else polarity
     det: Detections = detect_holes(image, polarity=polarity, expected_count=plate.n_holes)
+    gid = None
     if len(det.blobs) >= 4 or min(plate.rows, plate.cols) == 1:
-        ids = identify_grid(det, plate.rows, plate.cols, x_axis_px=x_axis_px).ids
+        gid = identify_grid(det, plate.rows, plate.cols, x_axis_px=x_axis_px)
+        ids = gid.ids
     else:
         ids = np.full((len(det.blobs), 2), -1)
     options = image_edge_options(image, det.blobs, detector, t, edge_options)
@@ -212,7 +214,7 @@ def measure(
     out = [_with_covariance(m, K, r, failed) for m in out]
     if failures is not None:
         failures.extend(failed)
-    return Measurements(sorted(out, key=lambda m: m.hole), failed)
+    return Measurements(sorted(out, key=lambda m: m.hole), failed, gid)
 
 
 def _select(ms: list[Measurement]) -> list[Measurement]:

@@ -15,6 +15,7 @@ from ..fit.ellipse import EllipseFit
 from ..forward.geometry import Circle
 from ..thick.pose import TwoRimFit
 from .detect import Blob
+from .grid import GridIdentification
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,11 +78,17 @@ class Measurements(list):
     """The holes of one image through the chain (a list of
     :class:`Measurement`, sorted by hole (row, col)), with ``failures``: a
     :class:`MeasureFailure` for every detected blob the chain could not
-    measure (and for every hole whose covariance could not be computed)."""
+    measure (and for every hole whose covariance could not be computed);
+    and ``identification``, the grid identification the hole ids came from
+    (:class:`estimate.GridIdentification`: its ``orientation`` says how the
+    plate frame was laid on the image and what decided it), None where the
+    holes were too few to identify."""
 
-    def __init__(self, measurements: Iterable[Measurement] = (), failures: Iterable[MeasureFailure] = ()):
+    def __init__(self, measurements: Iterable[Measurement] = (), failures: Iterable[MeasureFailure] = (),
+                 identification: GridIdentification | None = None):
         super().__init__(measurements)
         self.failures: list[MeasureFailure] = list(failures)
+        self.identification = identification
 
     def __repr__(self) -> str:
         return f"Measurements({list.__repr__(self)}, failures={self.failures!r})"
