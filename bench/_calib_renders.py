@@ -1,23 +1,27 @@
 """The rendered mode of ``bench_calib.py``: noise draws over a rendered set
-(``_calib_render_set.py``), our calibration beside OpenCV's circle-grid
-pipeline, summaries, floors and the per-plate result files.
+(``_calib_render_set.py``) digitised by a chosen sensor, our calibration
+beside OpenCV's circle-grid pipeline, the renderer's own sampling noise,
+summaries and floors. Every run is one entry of ``bench_calib.json``'s
+``rendered`` section (its draws stored there once, so a stopped run resumes).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
-from pathlib import Path
 
+import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 import calib
 import render
-from calib import calibrate_detected, detect_views, edge_view, rodrigues, rotation_angle_deg, synthetic_views
+from calib import calibrate_detected, detect_views, edge_view, predicted_rims, rodrigues, rotation_angle_deg, synthetic_views
+from calib.bundle import BundleProblem
+from calib.views import flatten_views
 from estimate import Camera
 
-from _calib_render_set import ROOT, RenderedView, rendered_set  # bench scripts run from bench/
+from _calib_render_set import RenderedView, cached_radiance, rendered_set  # bench scripts run from bench/
 
 PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2")
 METHODS = ("opencv_grid", "opencv_ellipses", "conics")
@@ -31,6 +35,27 @@ EDGE_OPTIONS = {"blur_px": 0.0}
 #: the front rim's; on the back-rim arc the moment detector is off by
 #: -0.04 to +0.03 px depending on the tilt (see the report), which moved fx by 3 px.
 ARCS = "front"
+#: The views whose second render measures the renderer's sampling noise
+#: (the flattest and the steepest of the set), and that render's seed offset.
+NOISE_VIEWS = (0, -1)
+NOISE_SEED_OFFSET = 400
+
+
+def custom_8bit() -> render.SensorModel:
+    """An 8-bit camera with 0.6 DN of dark noise and a black level of 8.255 DN
+    (off whole DN): the imx264_alvium preset's pixel at 8 bits, its gain set
+    so that the full well fills the range above the black level."""
+    gain = (255.0 - 8.255) / 10400.0
+    return render.sensor_preset("imx264_alvium", preset="custom_8bit", bits=8, system_gain_dn_per_e=gain,
+                                dark_noise_e=0.6 / gain, black_level_dn=8.255)
+
+
+def sensor_named(name: str) -> render.SensorModel:
+    """A sensor preset of ``render.SENSOR_PRESETS`` or ``"custom_8bit"``."""
+    return custom_8bit() if name == "custom_8bit" else render.sensor_preset(name)
+
+
+SENSORS = (*render.SENSOR_PRESETS, "custom_8bit")
 
 
 def truth_values(scene: render.Scene) -> dict:
@@ -53,8 +78,6 @@ def _errors(K, dist, rvecs, tvecs, views: list[RenderedView], std: dict | None, 
 
 def _blob_detector():
     """OpenCV's blob detector set for bright holes of 20-80 px, elliptic up to 60 deg."""
-    import cv2
-
     p = cv2.SimpleBlobDetector_Params()
     p.blobColor = 255
     p.filterByArea, p.minArea, p.maxArea = True, 100.0, 20000.0
@@ -66,15 +89,15 @@ def _blob_detector():
 
 def opencv_grid_calibration(images, views: list[RenderedView], our_views: list, plate) -> dict:
     """``cv2.findCirclesGrid`` + ``cv2.calibrateCamera`` (k1, k2; no tangential,
-    no k3): OpenCV's own pipeline. Each found centre takes the label of the
-    nearest of our identified holes (findCirclesGrid's ordering depends on how
-    it sees the grid). Views where the grid is not found are left out."""
-    import cv2
-
+    no k3): OpenCV's own pipeline, on the images scaled to 8 bits. Each found
+    centre takes the label of the nearest of our identified holes
+    (findCirclesGrid's ordering depends on how it sees the grid). Views where
+    the grid is not found are left out."""
     det = _blob_detector()
     obj, img, used = [], [], []
     for i, (im, ov) in enumerate(zip(images, our_views)):
-        ok, centres = cv2.findCirclesGrid(im, (plate.cols, plate.rows), flags=cv2.CALIB_CB_SYMMETRIC_GRID, blobDetector=det)
+        im8 = im if im.dtype == np.uint8 else np.clip(np.round(255.0 * im / im.max()), 0, 255).astype(np.uint8)
+        ok, centres = cv2.findCirclesGrid(im8, (plate.cols, plate.rows), flags=cv2.CALIB_CB_SYMMETRIC_GRID, blobDetector=det)
         if not ok:
             continue
         c = centres.reshape(-1, 2).astype(np.float64)
@@ -97,9 +120,9 @@ def opencv_grid_calibration(images, views: list[RenderedView], our_views: list, 
 
 
 def draw_sensor(sensor, draw: int):
-    """The scene's sensor with its fixed pattern (PRNU, DSNU) drawn afresh for
-    noise draw ``draw``: the per-point sigmas the edge detector reports come
-    from the grey levels' spatial spread, fixed pattern included, so the
+    """The sensor with its fixed pattern (PRNU, DSNU) drawn afresh for noise
+    draw ``draw``: the per-point sigmas the edge detector reports come from
+    the grey levels' spatial spread, fixed pattern included, so the
     covariance they feed is only tested where the fixed pattern's errors
     vary between draws too (same model, same parameters; another seed)."""
     return dataclasses.replace(sensor, fixed_pattern_seed=int(sensor.fixed_pattern_seed) + 7919 * (draw + 1))
@@ -107,14 +130,19 @@ def draw_sensor(sensor, draw: int):
 
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
-    """What a rendered run measures: the view set (``_calib_render_set.VIEW_SETS``),
-    the edge window of our detector (``"square"``, ``"band"`` or ``"matched"``), our
-    bundle's weighting (``calib.calibrate_from_edges``), views, spp."""
+    """What a rendered run measures: the plate, the sensor (a name of
+    :data:`SENSORS`), the view set (``_calib_render_set.VIEW_SETS``), the edge
+    window of our detector (``"square"``, ``"band"`` or ``"matched"``), our
+    bundle's weighting (``calib.calibrate_from_edges``), views, spp, and
+    whether our calibration adds the measured render noise to its edge
+    noise model (``model_render_noise``)."""
 
+    thickness_mm: float = 0.0
+    sensor: str = "ccd_1990"
     view_set: str = "azimuth"
     #: The moment detector's window: "matched" weighs each pixel by how much
-    #: its coverage moves with the edge (estimate/edges_band.py): 3.1x less
-    #: noise per point than the square window on these frames.
+    #: its coverage moves with the edge (estimate/edges/moment/band.py): 3.1x
+    #: less noise per point than the square window on these frames.
     window: str = "matched"
     weighting: str = "gls"
     n_views: int = 10
@@ -127,10 +155,18 @@ class RunConfig:
     #: sampling noise is frozen into a set, so another seed tests whether a
     #: bias is the renderer's noise or the method's.
     render_seed: int | None = None
+    model_render_noise: bool = True
 
     @property
     def edge_options(self) -> dict:
         return dict(EDGE_OPTIONS, **({} if self.window == "square" else {"window": self.window}))
+
+    @property
+    def name(self) -> str:
+        """The run's key in ``bench_calib.json``."""
+        tag = f"T{self.thickness_mm:g}_{self.sensor}_{self.view_set}_{self.window}_{self.weighting}_{self.spp}spp"
+        tag += "" if self.render_seed is None else f"_render{self.render_seed}"
+        return tag + ("" if self.model_render_noise else "_detector_noise_only")
 
     def key(self) -> dict:
         """The configuration plus a hash of the estimate/ and calib/ sources: a
@@ -139,44 +175,95 @@ class RunConfig:
 
         return dict(dataclasses.asdict(self), code=code_version())
 
+    def views(self) -> list[RenderedView]:
+        return rendered_set(self.thickness_mm, self.n_views, self.spp, SEED, self.view_set, self.render_seed)
+
+
+def _true_rims(v: RenderedView, plate, labels):
+    cam = v.scene.camera
+    return predicted_rims(cam.K, np.asarray(cam.distortion), cv2.Rodrigues(v.R)[0].ravel(), v.t, plate, labels, plate.thickness_mm)
+
+
+def _truth_distances(view: calib.View, v: RenderedView, plate) -> tuple[np.ndarray, np.ndarray]:
+    """Edge points (M, 2) of one view and their signed distances (px) to the
+    true apertures (the bundle's model at the true camera and pose)."""
+    data = flatten_views([view], plate)
+    p = BundleProblem(data, calib.DistortionModel.parse("k1k2"), plate.thickness_mm)
+    cam = v.scene.camera
+    x = p.pack(cam.K, np.asarray(cam.distortion), cv2.Rodrigues(v.R)[0].ravel()[None], v.t[None])
+    return data.points, p.signed_distances_px(x)
+
+
+def render_noise_px(cfg: RunConfig) -> dict:
+    """The renderer's sampling noise in our edge points (px along the normal):
+    edges on the noise-free radiance of two renders of the same view with
+    different sampler seeds (:data:`NOISE_VIEWS`), on a thick plate on the
+    true rims' front arcs as the rim passes detect them; each point's two
+    distances to the true aperture differ by the two renders' noise, so
+    their RMS difference over sqrt(2) is one render's."""
+    views = cfg.views()
+    plate = calib.Plate(thickness_mm=cfg.thickness_mm)
+    base = 100 * SEED if cfg.render_seed is None else int(cfg.render_seed)
+    out = {}
+    for i in NOISE_VIEWS:
+        i = i % len(views)
+        v = views[i]
+        other = cached_radiance(v.scene, cfg.spp, base + NOISE_SEED_OFFSET + i)
+        pts, dist = [], []
+        for rad in (v.radiance, other):
+            det = detect_views([rad], plate, ["v"], x_axis_px=[v.x_axis_px], edge_options=cfg.edge_options)[0]
+            rims = dict(zip(list(det.blobs), _true_rims(v, plate, list(det.blobs)))) if cfg.thickness_mm > 0 else None
+            p, d = _truth_distances(edge_view(det, rims=rims, arcs=ARCS), v, plate)
+            pts.append(p)
+            dist.append(d)
+        gap, j = cKDTree(pts[1]).query(pts[0])
+        same = gap < 0.1  # the same window in both renders
+        diff = dist[0][same] - dist[1][j[same]]
+        out[f"view{i}"] = {"tilt_deg": v.tilt_deg, "points": int(same.sum()), "sigma_px": float(np.sqrt(np.mean(diff**2) / 2)),
+                           "mean_offset_px": float(0.5 * (dist[0].mean() + dist[1].mean()))}
+    out["sigma_px"] = float(np.sqrt(np.mean([o["sigma_px"] ** 2 for k, o in out.items() if k.startswith("view")])))
+    return out
+
 
 def one_draw(args) -> dict:
     """All three calibrations of one noise draw of one plate: OpenCV's own
     circle-grid pipeline, OpenCV on our first edges' ellipse centres, and
-    ours (``calib.calibrate_images``: edges, conic bundle and, on the thick
-    plate, edges again on the calibrated rims)."""
-    thickness_mm, draw, cfg = args
-    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
-    plate = calib.Plate(thickness_mm=thickness_mm)
-    images = [render.apply_sensor(v.radiance, draw_sensor(v.scene.sensor, draw), DRAW_SEED0 + 100 * draw + i)
-              for i, v in enumerate(views)]
-    t0 = time.perf_counter()
+    ours (``calib.calibrate_images``' chain: edges, conic bundle and, on the
+    thick plate, edges again on the calibrated rims), the last with the
+    render noise ``extra_px`` in its noise model."""
+    cfg, draw, extra_px = args
+    views = cfg.views()
+    plate = calib.Plate(thickness_mm=cfg.thickness_mm)
+    sensor = draw_sensor(sensor_named(cfg.sensor), draw)
+    images = [render.apply_sensor(v.radiance, sensor, DRAW_SEED0 + 100 * draw + i) for i, v in enumerate(views)]
+    t0 = time.process_time()
     dets = detect_views(images, plate, x_axis_px=[v.x_axis_px for v in views], edge_options=cfg.edge_options)
     first = [edge_view(d) for d in dets]
-    out = {"draw": draw, "edges_s": time.perf_counter() - t0}
+    out = {"draw": draw, "edges_s": time.process_time() - t0}
     out["edge_sigma_px"] = float(np.sqrt(np.mean(np.concatenate([np.asarray(s) ** 2 for v in first for s in (v.sigmas or {}).values()]))))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     cal = calib.calibrate(first, plate, model="k1k2", method="opencv")
     out["opencv_ellipses"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
-    out["opencv_ellipses"]["seconds"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    cal = calibrate_detected(dets, plate, model="k1k2", arcs=ARCS, first_views=first, weighting=cfg.weighting)
+    out["opencv_ellipses"]["seconds"] = time.process_time() - t0
+    cal = calibrate_detected(dets, plate, model="k1k2", arcs=ARCS, first_views=first, weighting=cfg.weighting,
+                             extra_sigma_px=extra_px)
     out["conics"] = _errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px)
-    out["conics"]["seconds"] = time.perf_counter() - t0
+    out["conics"]["seconds"] = cal.info["seconds"]
     out["conics"]["rim_passes"] = cal.info["rim_passes"]
     out["conics"]["per_view_rms_px"] = cal.per_view_rms_px.tolist()
+    out["conics"]["residual_sigma_px"] = cal.residual_sigma_px
+    out["conics"]["noise_model"] = cal.info["noise_model"]
     out["opencv_grid"] = opencv_grid_calibration(images, views, first, plate)
     return out
 
 
-def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, cfg: RunConfig) -> dict:
+def synthetic_same_poses(cfg: RunConfig, sigma_px: float, n_draws: int) -> dict:
     """The synthetic-edge mode on the rendered set's camera and poses: exact
     apertures, Gaussian noise of the rendered edges' sigma, ~as many points."""
-    views = rendered_set(thickness_mm, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
-    s = views[0].scene
-    cam = Camera.from_spec(s.camera)
-    plate = calib.Plate(thickness_mm=thickness_mm)
-    rv = np.array([cv2_rodrigues(v.R) for v in views])
+    views = cfg.views()
+    cam = Camera.from_spec(views[0].scene.camera)
+    plate = calib.Plate(thickness_mm=cfg.thickness_mm)
+    rv = np.array([cv2.Rodrigues(np.asarray(v.R, dtype=np.float64))[0].ravel() for v in views])
     tv = np.array([v.t for v in views])
     draws = []
     for d in range(n_draws):
@@ -184,12 +271,6 @@ def synthetic_same_poses(thickness_mm: float, sigma_px: float, n_draws: int, cfg
         cal = calib.calibrate(sv, plate, model="k1k2")
         draws.append(_errors(cal.K, cal.dist_coeffs, cal.rvecs, cal.tvecs, views, cal.std, cal.rms_px))
     return summarise(draws)
-
-
-def cv2_rodrigues(R: np.ndarray) -> np.ndarray:
-    import cv2
-
-    return cv2.Rodrigues(np.asarray(R, dtype=np.float64))[0].ravel()
 
 
 def summarise(draws: list[dict]) -> dict:
@@ -212,24 +293,11 @@ def summarise(draws: list[dict]) -> dict:
     s["rot_deg_max"] = float(max(max(e["rot_deg"]) for e in draws))
     s["t_mm_max"] = float(max(max(e["t_mm"]) for e in draws))
     s["rms_px_mean"] = float(np.mean([e["rms_px"] for e in draws]))
+    if all("residual_sigma_px" in e for e in draws):
+        r = np.array([e["residual_sigma_px"] for e in draws])
+        s["residual_sigma_px"] = {"mean": float(r.mean()), "min": float(r.min()), "max": float(r.max())}
     s["n_draws"] = len(draws)
     return s
-
-
-def print_rendered(T: float, summ: dict, synth: dict, first: dict, cfg: RunConfig) -> None:
-    print(f"\n== rendered, plate {T:g} mm, {cfg.n_views} views ({cfg.view_set} set), {cfg.spp} spp, ccd_1990, k1 = -0.12;"
-          f" ours: {cfg.window} windows, {cfg.weighting} ==")
-    print("draw 0: error (estimate - truth); px, k dimensionless; poses: RMS over views")
-    print(f"{'method':<16}" + "".join(f"{p:>9}" for p in PARAMS) + f"{'rot deg':>9}{'t mm':>8}{'RMS px':>8}")
-    for m in METHODS:
-        e = first[m]
-        print(f"{m:<16}" + "".join(f"{e[p]:>9.4f}" for p in PARAMS)
-              + f"{np.sqrt(np.mean(np.square(e['rot_deg']))):>9.4f}{np.sqrt(np.mean(np.square(e['t_mm']))):>8.3f}{e['rms_px']:>8.4f}")
-    n = summ["conics"]["n_draws"]
-    print(f"over {n} noise draws: bias (se) | RMS error | RMS / mean reported sigma")
-    for m, s in list(summ.items()) + [("synthetic-edges", synth)]:
-        cells = "  ".join(f"{p} {s[p]['bias']:+.4f}({s[p]['bias_se']:.4f})|{s[p]['rms_error']:.4f}|{s[p]['ratio_rms_to_sigma']:.2f}" for p in PARAMS)
-        print(f"{m:<16} {cells}  pose rms {s['rot_deg_rms']:.4f} deg {s['t_mm_rms']:.3f} mm")
 
 
 def floors(summ: dict) -> dict:
@@ -242,86 +310,65 @@ def floors(summ: dict) -> dict:
     return out
 
 
-def _plate_result(T: float, cfg: RunConfig, draws: list[dict], seconds: float, synth: dict | None) -> dict:
-    views = rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)
-    summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
-    return {
-        "thickness_mm": T,
-        "config": cfg.key(),
-        "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
-        "edge_sigma_px": float(np.mean([d["edge_sigma_px"] for d in draws])),
-        "seconds": seconds,
-        "n_draws": len(draws),
-        "repeated": summ,
-        "synthetic_same_poses": synth,
-        "floors": floors(summ),
-        "draws": draws,
-    }
+def print_run(cfg: RunConfig, run: dict) -> None:
+    summ, first = run["repeated"], run["draws"][0]
+    print(f"\n== rendered, plate {cfg.thickness_mm:g} mm, {cfg.n_views} views ({cfg.view_set} set), {cfg.spp} spp, "
+          f"{cfg.sensor}, k1 = -0.12; ours: {cfg.window} windows, {cfg.weighting}; render noise "
+          f"{run['render_noise']['sigma_px']:.4f} px {'modelled' if cfg.model_render_noise else 'not modelled'} ==")
+    print("draw 0: error (estimate - truth); px, k dimensionless; poses: RMS over views")
+    print(f"{'method':<16}" + "".join(f"{p:>9}" for p in PARAMS) + f"{'rot deg':>9}{'t mm':>8}{'RMS px':>8}")
+    for m in METHODS:
+        e = first[m]
+        print(f"{m:<16}" + "".join(f"{e[p]:>9.4f}" for p in PARAMS)
+              + f"{np.sqrt(np.mean(np.square(e['rot_deg']))):>9.4f}{np.sqrt(np.mean(np.square(e['t_mm']))):>8.3f}{e['rms_px']:>8.4f}")
+    print(f"over {summ['conics']['n_draws']} noise draws: bias (se) | RMS error | RMS / mean reported sigma")
+    for m, s in list(summ.items()) + ([("synthetic-edges", run["synthetic_same_poses"])] if run.get("synthetic_same_poses") else []):
+        cells = "  ".join(f"{p} {s[p]['bias']:+.4f}({s[p]['bias_se']:.4f})|{s[p]['rms_error']:.4f}|{s[p]['ratio_rms_to_sigma']:.2f}" for p in PARAMS)
+        print(f"{m:<16} {cells}  pose rms {s['rot_deg_rms']:.4f} deg {s['t_mm_rms']:.3f} mm")
+    r = summ["conics"].get("residual_sigma_px")
+    if r:
+        print(f"ours: residual_sigma_px {r['mean']:.3f} ({r['min']:.3f}-{r['max']:.3f})")
 
 
-def plate_path(T: float, cfg: RunConfig) -> Path:
-    """Per-plate results (written after every draw, so a stopped run keeps its draws)."""
-    tag = "" if (cfg.window, cfg.weighting, cfg.spp) == ("matched", "gls", 256) else f"_{cfg.window}_{cfg.weighting}_{cfg.spp}spp"
-    tag += "" if cfg.render_seed is None else f"_render{cfg.render_seed}"
-    return ROOT / "bench" / "results" / f"bench_calib_rendered_T{T:g}_{cfg.view_set}{tag}.json"
-
-
-def _stored_draws(T: float, cfg: RunConfig) -> list[dict]:
-    """The draws a previous run of the same configuration and code left (resume)."""
-    path = plate_path(T, cfg)
-    if not path.is_file():
-        return []
-    old = json.loads(path.read_text())
-    return old["draws"] if old.get("config") == cfg.key() else []
-
-
-def run_rendered_plate(T: float, n_draws: int, jobs: int, cfg: RunConfig, max_seconds: float) -> dict:
-    """The noise draws of one plate (resuming from the stored draws of the same
-    configuration; stopping early, with the draws done, past ``max_seconds``),
-    then the synthetic-edge comparison on the same poses."""
+def run_rendered(cfg: RunConfig, n_draws: int, jobs: int, stored: dict | None, save, max_seconds: float = float("inf")) -> dict:
+    """The noise draws of one run (resuming from ``stored``, the run's entry
+    of an earlier ``bench_calib.json`` under the same configuration and code;
+    stopping early, with the draws done, past ``max_seconds``), each saved by
+    ``save(run)`` as it comes; then the synthetic-edge comparison on the same
+    poses."""
     from multiprocessing import get_context
 
-    from experiments.store import atomic_write_text
-
-    rendered_set(T, cfg.n_views, cfg.spp, SEED, cfg.view_set, cfg.render_seed)  # renders (once) before the workers start
-    t0 = time.perf_counter()
-    draws: list[dict] = _stored_draws(T, cfg)[:n_draws]
+    views = cfg.views()  # renders (once) before the workers start
+    key = cfg.key()
+    old = stored if stored and stored.get("config") == key else {}
+    noise = old.get("render_noise") or render_noise_px(cfg)
+    extra = noise["sigma_px"] if cfg.model_render_noise else 0.0
+    draws: list[dict] = list(old.get("draws", []))[:n_draws]
     if draws:
-        print(f"plate {T:g} mm: resuming after {len(draws)} stored draws", flush=True)
-    args = [(T, d, cfg) for d in range(len(draws), n_draws)]
+        print(f"{cfg.name}: resuming after {len(draws)} stored draws", flush=True)
+    t0 = time.perf_counter()
+
+    def result(synth=None) -> dict:
+        summ = {m: summarise([d[m] for d in draws]) for m in METHODS}
+        return {"config": key, "views": [{"tilt_deg": v.tilt_deg, "distance_mm": v.distance_mm} for v in views],
+                "render_noise": noise, "edge_sigma_px": float(np.mean([d["edge_sigma_px"] for d in draws])),
+                "seconds": float(old.get("seconds", 0.0) + time.perf_counter() - t0), "n_draws": len(draws),
+                "repeated": summ, "synthetic_same_poses": synth, "floors": floors(summ), "draws": draws}
+
+    args = [(cfg, d, extra) for d in range(len(draws), n_draws)]
     with get_context("fork").Pool(jobs) as pool:
         for d in pool.imap(one_draw, args):
             draws.append(d)
-            atomic_write_text(plate_path(T, cfg), json.dumps(_plate_result(T, cfg, draws, time.perf_counter() - t0, None)))
-            print(f"plate {T:g} mm: draw {len(draws)}/{n_draws} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            save(result())
+            print(f"{cfg.name}: draw {len(draws)}/{n_draws} ({time.perf_counter() - t0:.0f} s)", flush=True)
             if time.perf_counter() - t0 > max_seconds:
-                print(f"plate {T:g} mm: stopping after {len(draws)} draws (--max-seconds {max_seconds:g})", flush=True)
+                print(f"{cfg.name}: stopping after {len(draws)} draws (--max-seconds {max_seconds:g})", flush=True)
                 pool.terminate()
                 break
     sigma = float(np.mean([d["edge_sigma_px"] for d in draws]))
-    synth = synthetic_same_poses(T, sigma, min(len(draws), 10), cfg)
-    res = _plate_result(T, cfg, draws, time.perf_counter() - t0, synth)
-    atomic_write_text(plate_path(T, cfg), json.dumps(res, indent=1))
-    print_rendered(T, res["repeated"], synth, draws[0], cfg)
-    print("floors:", json.dumps(res["floors"], indent=None, default=lambda x: round(x, 2)))
-    return res
-
-
-def merge_plates(cfg: RunConfig) -> Path:
-    """bench_calib_rendered.json from the per-plate files present."""
-    from experiments.store import atomic_write_text
-
-    plates = [json.loads(plate_path(T, cfg).read_text()) for T in (0.0, 6.0) if plate_path(T, cfg).is_file()]
-    results = {"mode": "rendered", "config": dataclasses.asdict(cfg), "edge_options": cfg.edge_options, "arcs": ARCS,
-               "noise": "temporal noise and the fixed pattern (PRNU, DSNU) drawn afresh per draw; render noise fixed",
-               "n_draws": [p["n_draws"] for p in plates], "plates": plates}
-    out = ROOT / "bench" / "results" / "bench_calib_rendered.json"
-    atomic_write_text(out, json.dumps(results, indent=1))
-    return out
-
-
-def main_rendered(n_draws: int, jobs: int, cfg: RunConfig, plates=(0.0, 6.0),
-                  max_seconds: float = float("inf")) -> None:
-    for T in plates:
-        run_rendered_plate(float(T), n_draws, jobs, cfg, max_seconds)
-    print(f"\nwrote {merge_plates(cfg)}")
+    run = result(old.get("synthetic_same_poses") if old.get("n_draws") == len(draws) else
+                 synthetic_same_poses(cfg, sigma, min(len(draws), 10)))
+    save(run)
+    print_run(cfg, run)
+    print("floors:", {k: {p: round(x, 2) for p, x in v.items()} for k, v in run["floors"].items()})
+    return run

@@ -94,6 +94,7 @@ def calibrate_from_edges(
     weighting: str = "gls",
     estimate_thickness: bool = False,
     start: Calibration | None = None,
+    extra_sigma_px: float = 0.0,
 ) -> Calibration:
     """Calibrate from the edge points of identified holes.
 
@@ -120,6 +121,11 @@ def calibrate_from_edges(
         bundle from, instead of OpenCV's on ellipse centres (the rim passes
         of :func:`calib.calibrate_detected`: the edges moved by hundredths of
         a pixel, and the bundle converges in a few steps from there).
+    extra_sigma_px : edge noise (px, along the normal, independent per
+        pixel like the sensor's) that the points' own sigmas leave out,
+        added to each in quadrature, e.g. a renderer's sampling noise
+        (``bench/bench_calib.py`` measures it from two renders of the same
+        view). The views must carry sigmas.
 
     Returns
     -------
@@ -150,8 +156,17 @@ def calibrate_from_edges(
     if estimate_thickness and (method != "conics" or not T > 0):
         raise InvalidCalibInputError("estimate_thickness needs method 'conics' and a start value thickness_mm > 0")
     data = flatten_views(views, plate)
+    extra = float(extra_sigma_px)
+    if not np.isfinite(extra) or extra < 0:
+        raise InvalidCalibInputError(f"extra_sigma_px must be >= 0, got {extra_sigma_px}")
+    if extra > 0:
+        if any(v.sigmas is None for v in views):
+            raise InvalidCalibInputError("extra_sigma_px needs views with per-point sigmas (px) to add it to")
+        data.point_sigma = np.hypot(data.point_sigma, extra)
     if start is not None and method == "conics":
-        return _bundle(data, cam, initial_from_calibration(data, start), T, max_nfev, weighting, estimate_thickness)
+        cal = _bundle(data, cam, initial_from_calibration(data, start), T, max_nfev, weighting, estimate_thickness)
+        cal.info["noise_model"]["extra_sigma_px"] = extra
+        return cal
     init = initial_calibration(data, cam)
     if method == "opencv":
         if init.method != "opencv":
@@ -159,7 +174,9 @@ def calibrate_from_edges(
         return _from_initial(data, cam, init, "opencv")
     if method == "centres":
         return _from_initial(data, cam, refine_centres(data, cam, T), "centres")
-    return _bundle(data, cam, init, T, max_nfev, weighting, estimate_thickness)
+    cal = _bundle(data, cam, init, T, max_nfev, weighting, estimate_thickness)
+    cal.info["noise_model"]["extra_sigma_px"] = extra
+    return cal
 
 
 def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: float, max_nfev: int,
@@ -171,6 +188,11 @@ def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: f
     K, dist, rv, tv = problem.unpack(result.x)
     vr, vt = _view_poses(data, rv, tv)
     d_px = problem.signed_distances_px(result.x)
+    noise = {
+        "point_sigma_rms_px": float(np.sqrt(np.mean(data.point_sigma**2))),
+        "covariance_scale": float(s2),
+        "note": "covariance = residual_sigma_px^2 x the sandwich of the modelled edge noise (calib.covariance)",
+    }
     return Calibration(
         K=K,
         dist_coeffs=dist,
@@ -194,6 +216,7 @@ def _bundle(data: ViewData, cam: DistortionModel, init: InitialCalibration, T: f
             "solver": result.message,
             "gauss_newton_promise": result.gauss_newton_promise,
             "weighting": "gls" if problem.whitening is not None else "ols",
+            "noise_model": noise,
             "initial": _initial_info(init),
             "plate": data.plate.to_dict(),
         },
