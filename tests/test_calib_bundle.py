@@ -85,3 +85,35 @@ def test_gauss_newton_promise_is_zero_at_a_minimum_and_one_for_a_linear_misfit()
     assert gauss_newton_promise(J, r_in) == pytest.approx(1.0, rel=1e-12)
     assert gauss_newton_promise(J, r_out) < 1e-20
     assert gauss_newton_promise(J, np.zeros(50)) == 0.0
+
+
+@pytest.mark.parametrize("model, estimate_thickness", [("k1k2", False), ("full+skew", False), ("k1k2", True)])
+def test_every_column_of_the_analytic_jacobian_matches_a_central_difference(model, estimate_thickness):
+    # camera (incl. skew and every distortion term), thickness and pose
+    # columns, whitened, at a start away from the optimum (residuals of
+    # several px, so the metric's own derivative matters)
+    ss = calib.synthetic_set(3, 3, calib.Plate(thickness_mm=6.0), sigma_px=0.05, points_per_rim=30)
+    views = [calib.View(v.holes, v.image_size, sigmas={lab: 0.05 for lab in v.holes},
+                        common_gain_px={lab: np.ones((len(p), 1)) for lab, p in v.holes.items()},
+                        common_sigma={lab: np.array([0.02]) for lab in v.holes}) for v in ss.views]
+    data = flatten_views(views, ss.plate)
+    cm = DistortionModel.parse(model)
+    init = initial_calibration(data, cm)
+    from calib.whiten import common_mode_whitening
+
+    problem = BundleProblem(data, cm, 6.0, common_mode_whitening(data), estimate_thickness)
+    dist = init.dist + (np.array([0.01, 0.002, 2e-4, -2e-4, 1e-3]) if model != "k1k2" else 0.0)
+    x0 = problem.pack(init.K, dist, init.rvecs, init.tvecs)
+    if estimate_thickness:
+        x0[cm.n_camera] = 5.5
+    J = problem.jacobian(x0)
+    # distortion steps that move the points far beyond the undistortion's
+    # tolerance and stay in the linear range of each term
+    steps = {"k1": 1e-4, "k2": 1e-3, "k3": 1e-2, "p1": 1e-4, "p2": 1e-4}
+    names = list(cm.camera_names) + [""] * (problem.n_params - cm.n_camera)
+    for j in range(problem.n_params):
+        h = steps.get(names[j], 1e-6 * max(1.0, abs(x0[j])))
+        e = np.zeros_like(x0)
+        e[j] = h
+        fd = (problem.residuals(x0 + e) - problem.residuals(x0 - e)) / (2 * h)
+        assert np.linalg.norm(J[:, j] - fd) < 1e-4 * np.linalg.norm(fd), j

@@ -82,3 +82,20 @@ def test_stage_set_up_one_pose_two_known_positions():
     assert cal.view_groups == [0, 0]
     # the second view's pose is the first moved by R @ offset
     assert np.allclose(cal.tvecs[1] - cal.tvecs[0], rodrigues(cal.rvecs[0])[0] @ offsets[1], atol=1e-9)
+
+
+def test_extra_edge_noise_enters_the_noise_model_and_explains_the_residuals():
+    # points with 0.05 px noise whose views claim 0.03 px: the residual scale
+    # says 5/3; with the missing 0.04 px added in quadrature it is 1
+    s = small_set(0.0)
+    views = [calib.View(v.holes, v.image_size, sigmas={lab: 0.03 for lab in v.holes}) for v in s.views]
+    low = calib.calibrate(views, s.plate)
+    modelled = calib.calibrate(views, s.plate, extra_sigma_px=0.04)
+    assert low.residual_sigma_px == pytest.approx(5 / 3, rel=0.05)
+    assert modelled.residual_sigma_px == pytest.approx(1.0, rel=0.05)
+    assert modelled.info["noise_model"]["extra_sigma_px"] == 0.04
+    assert modelled.info["noise_model"]["point_sigma_rms_px"] == pytest.approx(0.05)
+    # the covariance is scaled by the residuals either way: the same sigmas
+    assert modelled.std["fx"] == pytest.approx(low.std["fx"], rel=0.02)
+    with pytest.raises(calib.InvalidCalibInputError, match="sigmas"):
+        calib.calibrate(s.views, s.plate, extra_sigma_px=0.04)
