@@ -24,10 +24,12 @@ from _calib_renders import DRAW_SEED0, EDGE_OPTIONS, SEED, draw_sensor
 PROFILE_ROWS = 25
 
 
-def _images(thickness_mm: float, spp: int, sensor: str):
+def _images(thickness_mm: float, spp: int, sensor: str, keep: list[int] | None = None):
     views = rendered_set(thickness_mm, 10, spp, SEED, "azimuth")
     s = draw_sensor(render.sensor_preset(sensor), 0)
-    return views, [render.apply_sensor(v.radiance, s, DRAW_SEED0 + i) for i, v in enumerate(views)]
+    images = [render.apply_sensor(v.radiance, s, DRAW_SEED0 + i) for i, v in enumerate(views)]
+    keep = range(len(views)) if keep is None else keep
+    return [views[i] for i in keep], [images[i] for i in keep]
 
 
 def _calibrate(views, images, thickness_mm):
@@ -45,15 +47,18 @@ def profile_rows(prof: cProfile.Profile, n: int = PROFILE_ROWS) -> list[dict]:
     return rows[:n]
 
 
-def time_plate(thickness_mm: float, spp: int = 256, sensor: str = "ccd_1990", profile: bool = True) -> dict:
+def time_plate(thickness_mm: float, spp: int = 256, sensor: str = "ccd_1990", profile: bool = True,
+               keep: list[int] | None = None) -> dict:
     """CPU seconds (one process; BLAS on one thread where the caller set it)
-    of one 10-view calibration of the plate, split where the code reports it,
-    and, with ``profile``, a second run under cProfile for its top rows."""
-    views, images = _images(thickness_mm, spp, sensor)
+    of one calibration from the plate's 10-view set (or its views ``keep``),
+    split where the code reports it, and, with ``profile``, a second run
+    under cProfile for its top rows."""
+    views, images = _images(thickness_mm, spp, sensor, keep)
     t0 = time.process_time()
     cal = _calibrate(views, images, thickness_mm)
     total = time.process_time() - t0
-    out = {"thickness_mm": thickness_mm, "sensor": sensor, "spp": spp, "views": len(images), "cpu_s": total,
+    out = {"thickness_mm": thickness_mm, "sensor": sensor, "spp": spp, "views": len(images),
+           "view_indices": list(range(10)) if keep is None else list(keep), "cpu_s": total,
            "split_cpu_s": cal.info.get("seconds"), "rim_passes": len(cal.info.get("rim_passes", [])) - 1,
            "nfev": cal.info.get("nfev")}
     if profile:
@@ -65,4 +70,18 @@ def time_plate(thickness_mm: float, spp: int = 256, sensor: str = "ccd_1990", pr
     return out
 
 
-__all__ = ["time_plate", "profile_rows"]
+def time_identifiable(thickness_mm: float, spp: int = 256, sensor: str = "ccd_1990") -> dict:
+    """:func:`time_plate` without profile on the views of the 10-view set
+    that the code on the path can identify (an older ``identify_grid``
+    fails at some steep views): a view it cannot is dropped and the rest
+    timed again."""
+    keep = list(range(10))
+    while True:
+        try:
+            return time_plate(thickness_mm, spp, sensor, profile=False, keep=keep)
+        except calib.UnidentifiedHolesError as exc:
+            bad = int(str(exc).split(":")[0].removeprefix("image"))
+            keep.remove(keep[bad])
+
+
+__all__ = ["time_plate", "time_identifiable", "profile_rows"]

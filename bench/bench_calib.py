@@ -184,16 +184,25 @@ def main_timing(args) -> None:
         print(f"plate {T:g} mm: {r['cpu_s']:.1f} s CPU, split {r['split_cpu_s']}, rim passes {r['rim_passes']}", flush=True)
         for row in r["profile_top"][:12]:
             print(f"   {row['cumtime_s']:8.2f} s cum {row['tottime_s']:8.2f} s own {row['calls']:>8} {row['function']}")
+    update_results("timing", None, out)
     if args.timing_baseline:
         code = ("import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[2] + '/bench', sys.argv[2]]; "
-                "from _calib_timing import time_plate; "
-                "print(json.dumps([time_plate(float(t), profile=False) for t in sys.argv[3:]]))")
+                "from _calib_timing import time_identifiable; "
+                "print(json.dumps([time_identifiable(float(t)) for t in sys.argv[3:]]))")
         res = subprocess.run([sys.executable, "-c", code, args.timing_baseline, str(ROOT), *map(str, args.plates)],
-                             capture_output=True, text=True, check=True, env=dict(os.environ))
-        before = json.loads(res.stdout.strip().splitlines()[-1])
-        for r in before:
-            print(f"before ({args.timing_baseline}), plate {r['thickness_mm']:g} mm: {r['cpu_s']:.1f} s CPU")
-        out["before"] = {"code": args.timing_baseline, "plates": before}
+                             capture_output=True, text=True, env=dict(os.environ))
+        if res.returncode:
+            out["before"] = {"code": args.timing_baseline, "error": res.stderr.strip().splitlines()[-1]}
+        else:
+            before = json.loads(res.stdout.strip().splitlines()[-1])
+            same = []
+            for r in before:
+                print(f"before ({args.timing_baseline}), plate {r['thickness_mm']:g} mm, views {r['view_indices']}: "
+                      f"{r['cpu_s']:.1f} s CPU")
+                now = time_plate(r["thickness_mm"], profile=False, keep=r["view_indices"])
+                print(f"after, the same views: {now['cpu_s']:.1f} s CPU, split {now['split_cpu_s']}")
+                same.append(now)
+            out["before"] = {"code": args.timing_baseline, "plates": before, "after_same_views": same}
     update_results("timing", None, out)
 
 

@@ -34,10 +34,23 @@ Subpixel edge points are not independent, for two reasons, both in ``R``:
   23 times the independent variance for the mean offset, the overlap
   model 7).
 
-It leaves out: fixed-pattern or renderer noise that is not in the points'
-sigmas, errors of the plate's geometry (pitch, radius, thickness), and model
-error (e.g. distortion terms not in the model); ``bench/bench_calib.py``
-checks it against repeated noise draws.
+The covariance is always scaled by the measured residuals: ``s``
+(``Calibration.residual_sigma_px``, the ratio of the residuals to their
+modelled noise) multiplies every reported sigma, so noise the model leaves
+out still shows in them, as if it were the modelled noise made larger
+(``info["noise_model"]["covariance_scale"]`` is ``s^2``). ``s`` itself says
+how well the noise model explains the residuals: on rendered views the
+detector's sigmas alone gave 1.09-1.2 on the thin plate (ccd_1990,
+imx264_alvium); the excess is the renderer's sampling noise at edge
+pixels (256 spp: 0.002 px per point against the sensor's 0.003 px; its
+per-point errors on two renders of one view with different sampler seeds
+correlate by 0.003, so it is not the detector's or the model's),
+which ``calib.calibrate_from_edges(extra_sigma_px=...)`` adds to the
+points' sigmas where it is known (``bench/bench_calib.py`` measures it).
+
+It leaves out: errors of the plate's geometry (pitch, radius, thickness),
+and model error (e.g. distortion terms not in the model);
+``bench/bench_calib.py`` checks it against repeated noise draws.
 """
 
 from __future__ import annotations

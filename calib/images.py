@@ -56,10 +56,14 @@ EdgeOptions = MomentOptions | GradientOptions | Mapping[str, Any] | None
 MIN_VIEWS = 2
 #: The rim passes stop early once the rims the calibration predicts move by
 #: less than this (px, the largest Sampson distance of the previous pass's
-#: rims to the new ones over all holes): the detector's geometry then no
-#: longer changes its edges measurably (a rim 0.01 px off changes the local
-#: normal by < 1e-3 rad).
-RIM_SETTLED_PX = 0.01
+#: rims to the new ones over all holes). The detectors solve for each
+#: point's offset from its rim, so a rim error moves the points only at
+#: second order (through the local normal and curvature, and which points
+#: the corner mask drops): on the rendered 6 mm set of
+#: ``bench/bench_calib.py`` the rims moved by 0.08 px after the first pass
+#: and the second pass changed fx, fy, cx, cy by 0.004-0.006 px (0.1-0.2
+#: sigma), its rims then moving 0.0005 px.
+RIM_SETTLED_PX = 0.1
 
 
 def _check_sizes(images: Sequence[np.ndarray], names: Sequence[str]) -> tuple[int, int]:
