@@ -76,14 +76,15 @@ def _errors(K, dist, rvecs, tvecs, views: list[RenderedView], std: dict | None, 
     return out
 
 
-def _blob_detector():
-    """OpenCV's blob detector set for bright holes of 20-80 px, elliptic up to 60 deg."""
+def blob_detector(min_area: float = 100.0, max_area: float = 20000.0, min_inertia: float = 0.2, min_convexity: float = 0.9):
+    """OpenCV's blob detector set for bright blobs; by default holes of 20-80 px,
+    elliptic up to 60 deg."""
     p = cv2.SimpleBlobDetector_Params()
     p.blobColor = 255
-    p.filterByArea, p.minArea, p.maxArea = True, 100.0, 20000.0
+    p.filterByArea, p.minArea, p.maxArea = True, float(min_area), float(max_area)
     p.filterByCircularity = False
-    p.filterByInertia, p.minInertiaRatio = True, 0.2
-    p.filterByConvexity, p.minConvexity = True, 0.9
+    p.filterByInertia, p.minInertiaRatio = True, float(min_inertia)
+    p.filterByConvexity, p.minConvexity = True, float(min_convexity)
     return cv2.SimpleBlobDetector_create(p)
 
 
@@ -93,7 +94,7 @@ def opencv_grid_calibration(images, views: list[RenderedView], our_views: list, 
     centre takes the label of the nearest of our identified holes
     (findCirclesGrid's ordering depends on how it sees the grid). Views where
     the grid is not found are left out."""
-    det = _blob_detector()
+    det = blob_detector()
     obj, img, used = [], [], []
     for i, (im, ov) in enumerate(zip(images, our_views)):
         im8 = im if im.dtype == np.uint8 else np.clip(np.round(255.0 * im / im.max()), 0, 255).astype(np.uint8)

@@ -49,6 +49,7 @@ import render  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
 
 from _calib_render_set import RenderedView, base_scene, cached_radiance, holes_inside, view_pose  # noqa: E402
+from _calib_renders import blob_detector  # noqa: E402
 from bench_render import run_record  # noqa: E402
 
 OUT = ROOT / "bench" / "results" / "bench_identify.json"
@@ -57,17 +58,6 @@ BANDS = ((10, 20), (20, 30), (30, 40), (40, 50), (50, 60), (60, 66))
 K1S = (-0.12, -0.2)
 SPP = 16
 SEED = 11
-
-
-def blob_detector():
-    """OpenCV's blob detector for bright holes, permissive enough for steep views."""
-    p = cv2.SimpleBlobDetector_Params()
-    p.blobColor = 255
-    p.filterByArea, p.minArea, p.maxArea = True, 50.0, 30000.0
-    p.filterByCircularity = False
-    p.filterByInertia, p.minInertiaRatio = True, 0.05
-    p.filterByConvexity, p.minConvexity = True, 0.8
-    return cv2.SimpleBlobDetector_create(p)
 
 
 def to_8bit(img: np.ndarray) -> np.ndarray:
@@ -218,7 +208,8 @@ def main() -> None:
     if stored.get("spp") == SPP and stored.get("seed") == SEED:
         for r in stored.get("records", []):
             done.setdefault(key(r), []).append(r)
-    detector = blob_detector()
+    # permissive enough for steep views: 65-degree ellipses (inertia ratio ~0.18), small lenses
+    detector = blob_detector(min_area=50.0, max_area=30000.0, min_inertia=0.05, min_convexity=0.8)
     records: list[dict] = []
     t0 = time.perf_counter()
     for T in plates:

@@ -25,6 +25,7 @@ from .errors import (
     DegenerateViewsError,
     ImageSizeMismatchError,
     InvalidCalibInputError,
+    TooFewIdentifiedViewsError,
     TooFewViewsError,
     UnidentifiedHolesError,
 )
@@ -60,6 +61,7 @@ __all__ = [
     "MIN_VIEWS",
     "Plate",
     "SyntheticSet",
+    "TooFewIdentifiedViewsError",
     "TooFewViewsError",
     "UnidentifiedHolesError",
     "View",

@@ -36,3 +36,10 @@ class UnidentifiedHolesError(CalibError):
 
 class CalibDidNotConvergeError(CalibError):
     """The refinement stopped without meeting its convergence criterion."""
+
+
+class TooFewIdentifiedViewsError(TooFewViewsError, UnidentifiedHolesError):
+    """Fewer images than the calibration needs were usable, the others left
+    out because their holes could not be detected, identified or edged (the
+    message gives each one's reason): both too few views and unidentified
+    holes."""

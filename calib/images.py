@@ -25,7 +25,8 @@ once the rims have settled (:data:`RIM_SETTLED_PX`).
 An image whose holes cannot be detected, identified or edged is left out of
 :func:`calibrate_images` with its reason (``Calibration.left_out``), as long
 as :data:`MIN_VIEWS` (or the caller's ``min_views``) remain; below that the
-calibration stops with :class:`TooFewViewsError` listing every image's reason.
+calibration stops with :class:`TooFewIdentifiedViewsError` listing every
+image's reason.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from estimate import GradientOptions, MomentOptions
 
 from .calibration import Calibration, LeftOutView
 from .core import calibrate_from_edges
-from .errors import ImageSizeMismatchError, InvalidCalibInputError, TooFewViewsError, UnidentifiedHolesError
+from .errors import ImageSizeMismatchError, InvalidCalibInputError, TooFewIdentifiedViewsError, UnidentifiedHolesError
 from .plate import Plate, as_plate
 from .rims import ARCS, front_arc_mask, predicted_rims
 from .views import View
@@ -217,6 +218,18 @@ def _x_axes(x_axis_px, n: int) -> list:
     return list(a)
 
 
+def _named_images(images, names, x_axis_px, progress):
+    """(image, name, x_axis_px) of each image, after checking they share one
+    size; wrapped in ``progress`` where given."""
+    images = [np.asarray(im) for im in images]
+    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
+    _check_sizes(images, names)
+    it = zip(images, names, _x_axes(x_axis_px, len(images)))
+    if progress is not None:
+        it = progress(it, total=len(images), desc="detecting holes", unit="image")
+    return it
+
+
 def detect_views(
     images: Iterable[np.ndarray],
     plate: Plate,
@@ -228,13 +241,8 @@ def detect_views(
 ) -> list[DetectedView]:
     """:func:`detect_view` for each image, after checking they share one size
     (arguments as :func:`views_from_images`)."""
-    images = [np.asarray(im) for im in images]
-    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
-    _check_sizes(images, names)
-    it = zip(images, names, _x_axes(x_axis_px, len(images)))
-    if progress is not None:
-        it = progress(it, total=len(images), desc="detecting holes", unit="image")
-    return [detect_view(im, plate, nm, edge_method, ax, edge_options) for im, nm, ax in it]
+    return [detect_view(im, plate, nm, edge_method, ax, edge_options)
+            for im, nm, ax in _named_images(images, names, x_axis_px, progress)]
 
 
 def views_from_images(
@@ -267,14 +275,8 @@ def identify_views(
     where that fails left out: (detected views, the left-out images with
     their reasons). Arguments as :func:`views_from_images`; images of
     different sizes are still an error."""
-    images = [np.asarray(im) for im in images]
-    names = list(names) if names is not None else [f"image{i}" for i in range(len(images))]
-    _check_sizes(images, names)
-    it = zip(images, names, _x_axes(x_axis_px, len(images)))
-    if progress is not None:
-        it = progress(it, total=len(images), desc="detecting holes", unit="image")
     dets, left_out = [], []
-    for im, nm, ax in it:
+    for im, nm, ax in _named_images(images, names, x_axis_px, progress):
         try:
             dets.append(detect_view(im, plate, nm, edge_method, ax, edge_options))
         except (UnidentifiedHolesError, InvalidCalibInputError) as exc:
@@ -407,7 +409,8 @@ def calibrate_images(
 
     Raises
     ------
-    TooFewViewsError
+    TooFewIdentifiedViewsError
+        (a :class:`TooFewViewsError` and an :class:`UnidentifiedHolesError`)
         Fewer than ``min_views`` images usable (default :data:`MIN_VIEWS`,
         one more for a model with skew); the message lists why each
         image was left out.
@@ -429,7 +432,7 @@ def calibrate_images(
     t_edges = time.process_time() - t0
     if len(dets) < need:
         why = "; ".join(f"{v.name}: {v.reason}" for v in left_out)
-        raise TooFewViewsError(
+        raise TooFewIdentifiedViewsError(
             f"{len(dets)} of {len(dets) + len(left_out)} images usable, at least {need} needed; left out: {why}"
         )
     cal = calibrate_detected(dets, plate, model, edge_method, rim_passes, arcs=arcs, first_views=first, **kw)

@@ -77,7 +77,7 @@ def test_too_few_identifiable_images_is_a_typed_error_naming_each_reason():
     with np.errstate(all="ignore"):
         try:
             calib.calibrate_images([images[0], blank], s.plate, names=["good", "blank"], edge_options={"blur_px": 0.0})
-        except calib.TooFewViewsError as exc:
+        except calib.TooFewIdentifiedViewsError as exc:
             msg = str(exc)
         else:
             raise AssertionError("calibrated from one usable image")

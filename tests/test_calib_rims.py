@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 import calib
-import estimate
 import render
 from calib import calibrate_detected, detect_views, front_arc_mask, predicted_rims, synthetic_set
 from calib.covariance import correlated_information, parameter_covariance, window_correlation
