@@ -4,7 +4,9 @@ Per image: ``estimate.detect_holes`` (back-lit holes, bright blobs),
 ``estimate.identify_grid`` (each blob's (row, col) in the plate frame of
 ``docs/conventions.md``: columns along +x, rows along +y, the 180-degree
 ambiguity of a rectangular grid resolved by the caller's ``x_axis_px``, the
-rough image direction of the plate's +x) and ``estimate.subpixel_edges``
+rough image direction of the plate's +x; without it the labelling nearest
+the image's +u, at any roll: the intrinsics are the same for every
+labelling the grid's symmetry allows) and ``estimate.subpixel_edges``
 (edge points with per-point sigmas, in the image as given, i.e. distorted
 pixels), then the core (:func:`calib.calibrate_from_edges`). The edge
 detector gets the options the measuring chain gives it
@@ -101,7 +103,7 @@ def detect_view(
     plate: Plate,
     name: str = "",
     edge_method: str = "moment",
-    x_axis_px=(1.0, 0.0),
+    x_axis_px=None,
     edge_options: EdgeOptions = None,
 ) -> DetectedView:
     """Detect and identify the holes of one image (``estimate.detect_holes``
@@ -112,7 +114,8 @@ def detect_view(
     n = plate.rows * plate.cols
     try:
         det = estimate.detect_holes(img, expected_count=n, polarity=plate.polarity)
-        gid = estimate.identify_grid(det, plate.rows, plate.cols, x_axis_px=tuple(float(x) for x in x_axis_px))
+        hint = None if x_axis_px is None else tuple(float(x) for x in x_axis_px)
+        gid = estimate.identify_grid(det, plate.rows, plate.cols, x_axis_px=hint)
     except estimate.EstimateError as exc:
         raise UnidentifiedHolesError(f"{name}: the plate's holes cannot be identified: {exc}") from exc
     if gid.offset_ambiguous:
@@ -177,7 +180,7 @@ def view_from_image(
     plate: Plate,
     name: str = "",
     edge_method: str = "moment",
-    x_axis_px=(1.0, 0.0),
+    x_axis_px=None,
     edge_options: EdgeOptions = None,
 ) -> View:
     """Detect, identify and edge one image of the plate.
@@ -191,8 +194,11 @@ def view_from_image(
         For messages and the calibration's view names.
     edge_method : {"moment", "gradient"}
         Detector of ``estimate.subpixel_edges``.
-    x_axis_px : (du, dv)
-        Rough image direction of the plate's +x axis (``estimate.identify_grid``).
+    x_axis_px : (du, dv), optional
+        Rough image direction of the plate's +x axis (``estimate.identify_grid``),
+        which makes the views' poses the plate's own; without it the grid's
+        labelling nearest the image's +u is taken at any roll (the intrinsics
+        do not depend on which of the grid's symmetric labellings is used).
     edge_options : MomentOptions, GradientOptions or dict, optional
         Detector options that override the defaults (module docstring), e.g.
         ``{"blur_px": 0.0}`` for the moment detector's closed form, 3x faster
@@ -209,8 +215,11 @@ def view_from_image(
 
 
 def _x_axes(x_axis_px, n: int) -> list:
-    """One (du, dv) per image from one hint for all or a sequence of n."""
-    a = np.asarray((1.0, 0.0) if x_axis_px is None else x_axis_px, dtype=np.float64)
+    """One (du, dv) per image from one hint for all or a sequence of n; None
+    (no hint) for each where none is given."""
+    if x_axis_px is None:
+        return [None] * n
+    a = np.asarray(x_axis_px, dtype=np.float64)
     if a.shape == (2,):
         return [a] * n
     if a.shape != (n, 2) or not np.all(np.isfinite(a)):
@@ -256,7 +265,8 @@ def views_from_images(
 ) -> list[View]:
     """:func:`view_from_image` for each image, after checking they share one size.
     ``progress`` optionally wraps the iteration (e.g. ``tqdm.tqdm``);
-    ``x_axis_px`` is one (du, dv) for every image or one per image (default +u);
+    ``x_axis_px`` is one (du, dv) for every image or one per image (default
+    none: :func:`view_from_image`);
     ``edge_options`` as :func:`view_from_image`."""
     dets = detect_views(images, plate, names, edge_method, progress, x_axis_px, edge_options)
     return [edge_view(d, edge_method) for d in dets]

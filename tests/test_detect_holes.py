@@ -234,3 +234,16 @@ def test_measure_returns_the_identification_with_its_orientation():
     o = ms.identification.orientation
     assert sorted(m.hole for m in ms) == sorted(map(tuple, rc))
     assert o.labellings == 2 and o.x_axis_px[0] > 0.9 and o.hint_angle_deg < 15
+
+
+def test_without_a_hint_any_roll_gets_a_labelling_of_the_grid():
+    # no hint: the labelling nearest +u, however far; a half-turned labelling is
+    # the plate rotated in its plane (the same hole positions)
+    for roll in (0.0, 100.0, 170.0, -120.0):
+        rc, uv, hint = _plate_view(50.0, 20.0, roll, -0.12)
+        ident = identify_grid(uv, 5, 6, x_axis_px=None)
+        o = ident.orientation
+        assert not o.hinted and o.x_axis_px[0] >= -0.05  # nearest +u
+        same = np.array_equal(ident.ids, rc)
+        assert same or np.array_equal(ident.ids, (4, 5) - rc)
+        assert same == (np.dot(o.x_axis_px, hint) > 0)

@@ -80,20 +80,22 @@ class GridOrientation:
     runner_up_deg: float
     labellings: int
     axes_from: str
+    hinted: bool = True
 
     def describe(self) -> str:
         """One line: the chosen +x and +y, and what decided them."""
         x, y = self.x_axis_px, self.y_axis_px
+        hint = "the hint" if self.hinted else "no hint, the image's +u"
         why = ("the numbers of holes along the lattice axes" if self.axes_from == "extent"
-               else "the hint (the grid alone does not tell its axes apart)")
-        return (f"+x along image ({x[0]:+.2f}, {x[1]:+.2f}), {self.hint_angle_deg:.0f} deg from the hint "
-                f"(next labelling {self.runner_up_deg:.0f} deg); x axis chosen by {why}, its sign by the hint "
+               else f"{hint} (the grid alone does not tell its axes apart)")
+        return (f"+x along image ({x[0]:+.2f}, {x[1]:+.2f}), {self.hint_angle_deg:.0f} deg from {hint} "
+                f"(next labelling {self.runner_up_deg:.0f} deg); x axis chosen by {why}, its sign by {hint} "
                 f"among {self.labellings} labellings; +y along ({y[0]:+.2f}, {y[1]:+.2f}) by the front face's hand")
 
     def to_dict(self) -> dict:
         return {"x_axis_px": list(self.x_axis_px), "y_axis_px": list(self.y_axis_px),
                 "hint_angle_deg": self.hint_angle_deg, "runner_up_deg": self.runner_up_deg,
-                "labellings": self.labellings, "axes_from": self.axes_from}
+                "labellings": self.labellings, "axes_from": self.axes_from, "hinted": self.hinted}
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,8 +249,9 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 def _orient(G: np.ndarray, img: np.ndarray, sides: np.ndarray, rows: int, cols: int, x_axis_px):
     """(row, col) of each node and the :class:`GridOrientation`: the
     labelling allowed by the box ``sides`` whose +x is nearest the hint
-    (module docstring)."""
-    hint = np.asarray(x_axis_px, dtype=np.float64).reshape(-1)
+    (module docstring); with no hint (None) the one nearest +u, however far."""
+    hinted = x_axis_px is not None
+    hint = np.asarray((1.0, 0.0) if x_axis_px is None else x_axis_px, dtype=np.float64).reshape(-1)
     if hint.shape != (2,) or not np.all(np.isfinite(hint)) or np.linalg.norm(hint) == 0:
         raise InvalidInputError(f"x_axis_px must be a finite non-zero image direction (du, dv), got {x_axis_px!r}")
     fits = [k for k in (0, 1) if sides[k] <= cols and sides[1 - k] <= rows]
@@ -263,7 +266,7 @@ def _orient(G: np.ndarray, img: np.ndarray, sides: np.ndarray, rows: int, cols: 
     order = np.argsort(angles)
     (kx, sx), best = cands[order[0]], float(angles[order[0]])
     runner = float(angles[order[1]])
-    if best > MAX_HINT_DEG or runner - best < MIN_HINT_MARGIN_DEG:
+    if hinted and (best > MAX_HINT_DEG or runner - best < MIN_HINT_MARGIN_DEG):
         listed = ", ".join(f"{a:.0f}" for a in angles)
         raise FeatureNotFoundError(
             f"x_axis_px {tuple(float(h) for h in hint)} is {listed} deg from the +x of the {len(cands)} labellings the grid "
@@ -277,7 +280,7 @@ def _orient(G: np.ndarray, img: np.ndarray, sides: np.ndarray, rows: int, cols: 
     ids = np.column_stack([sy * G[:, 1 - kx], sx * G[:, kx]])
     orientation = GridOrientation(
         tuple(float(v) for v in x_img), tuple(float(v) for v in sy * y_img), best, runner, len(cands),
-        "extent" if len(fits) == 1 else "hint",
+        "extent" if len(fits) == 1 else "hint", hinted,
     )
     return ids, orientation
 
@@ -295,14 +298,18 @@ def identify_grid(
     tol : float
         A blob is matched to a predicted node within ``tol`` times the median
         nearest-neighbour spacing.
-    x_axis_px : (du, dv)
+    x_axis_px : (du, dv) or None
         Rough image direction of the plate's +x axis (along a row of holes),
         which the caller knows from the set-up (an approximate pose projects
         it: ``K @ R @ e_x``), within :data:`MAX_HINT_DEG`. It picks, among
         the labellings the grid allows (a half turn of a rectangular grid
         always looks the same), the one whose +x is nearest; the default,
-        +u, is a camera upright in front of the plate. The face the camera
-        sees is the plate's front (the hand of the grid is then fixed).
+        +u, is a camera upright in front of the plate. None: no hint, the
+        labelling nearest +u however far (where any of the grid's
+        symmetric labellings will do, e.g. for calibrating the intrinsics:
+        they differ by a rigid motion of the plate in its plane). The face
+        the camera sees is the plate's front (the hand of the grid is then
+        fixed).
 
     Returns
     -------
@@ -362,7 +369,7 @@ def _identify_line(c, rows, cols, x_axis_px) -> GridIdentification:
         return GridIdentification(np.zeros((1, 2), int), np.eye(3), (), rows * cols > 1)
     m = c - c.mean(0)
     direction = np.linalg.svd(m, full_matrices=False)[2][0]
-    hint = np.asarray(x_axis_px, dtype=np.float64).reshape(2)
+    hint = np.asarray((1.0, 0.0) if x_axis_px is None else x_axis_px, dtype=np.float64).reshape(2)
     along = hint if cols > 1 else np.array([hint[1], -hint[0]])
     if abs(direction @ along) < 1e-6 * np.linalg.norm(along):
         raise FeatureNotFoundError("x_axis_px is perpendicular to the row of holes: cannot orient it")
