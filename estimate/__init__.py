@@ -78,14 +78,17 @@ from .fit import (
     kcr_rms,
 )
 from .forward import (
+    TARGET_KINDS,
     Camera,
     CameraModel,
     Circle,
+    CircleTarget,
     Conic,
     Ellipse,
     PlateModel,
     Sphere,
     Target,
+    TargetCircle,
     distort_normalized,
     distort_pixels,
     distortion_jacobian,
@@ -98,6 +101,7 @@ from .forward import (
     project_sphere,
     projected_center,
     radial_monotonic_limit,
+    read_target,
     undistort_normalized,
     undistort_pixels,
 )
@@ -139,6 +143,7 @@ __all__ = [
     "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError",
     # forward model: conics, circles, projection, distortion, camera, target
     "Conic", "Ellipse", "Circle", "Sphere", "plane_basis", "Camera", "CameraModel", "Target", "PlateModel",
+    "CircleTarget", "TargetCircle", "TARGET_KINDS", "read_target",
     "project_circle", "project_circles", "project_points", "project_sphere", "projected_center",
     "distort_normalized", "distort_pixels", "distortion_jacobian", "normalized_to_pixels", "pixels_to_normalized",
     "radial_monotonic_limit", "undistort_normalized", "undistort_pixels",

@@ -32,6 +32,18 @@ holes' median normal after its rim passes is refitted from the plate's side
 or rejected (``Measurement.branch_note``, ``Measurement.rejected``; see
 :func:`estimate.chain.thick.choose_thick_branches`).
 
+Plate-level choices (:mod:`estimate.chain.consensus`). Before any branch is
+chosen for the whole plate, holes whose fit residual, blob area or shape are
+outliers against the plate's median (a dirty or half-covered hole) are
+flagged ``rejected`` with the reason and take no part in the choice; a thin
+plate's choice also drops a hole whose normal is far off the others'. A
+target of one circle (or with fewer than two voting holes) leaves
+``selected`` None on a thin plate: one image cannot choose its branch. An
+image with many more blobs than the target has holes is refused. A
+``kind = "circles"`` target (:class:`estimate.CircleTarget`) is identified
+by its layout (:func:`estimate.chain.layout.identify_layout`), each hole
+with its own radius.
+
 Noise. Each hole's edge noise ``sigma_px`` is the median of the detector's
 per-point estimates times ``sqrt(points_per_independent)``: the detectors'
 neighbouring points share pixels (``EdgePoints.points_per_independent``), so
@@ -63,13 +75,15 @@ from ..edges.subpixel import subpixel_edges
 from ..errors import EstimateError, InsufficientDataError
 from ..fit.ellipse import fit_ellipse
 from ..forward.camera import Camera
-from ..forward.target import Target
+from ..forward.target import CircleTarget, read_target
 from ..solver.coplanar import select_coplanar
 from ..solver.position import circle_pose
 from ..thick.common_mode import common_mode_covariance
 from ..thick.pose import TwoRimFit, fit_two_rim_pose
+from .consensus import check_blob_count, choose_thin_branches, plate_median_normal, refit_flagged, screen_holes
 from .detect import Detections, detect_holes
 from .grid import identify_grid
+from .layout import identify_layout
 from .recipe import image_edge_options, support_radius_px, undistort_edges
 from .results import MeasureFailure, Measurement, Measurements, PlateNormal, effective_sigma_px
 from .thick import both_branches, choose_thick_branches
@@ -111,7 +125,7 @@ def _first_fit(image, blob, hole, K, coeffs, r, t, method, detector, options):
 def measure(
     image,
     camera: Camera,
-    plate: Target,
+    plate,
     *,
     method: str = "geometric",
     detector: str = "moment",
@@ -131,9 +145,9 @@ def measure(
     camera : Camera
         The camera (:class:`estimate.Camera`), or anything
         :meth:`estimate.Camera.from_spec` reads (``K``, ``dist_coeffs``).
-    plate : Target
-        The plate (:class:`estimate.Target`), or anything
-        :meth:`estimate.Target.from_spec` reads.
+    plate : Target or CircleTarget
+        The plate (:class:`estimate.Target`, :class:`estimate.CircleTarget`),
+        or anything :func:`estimate.read_target` reads.
     method : str
         Ellipse fit of :func:`estimate.fit_ellipse`.
     detector : {"moment", "gradient"}
@@ -163,10 +177,12 @@ def measure(
     Returns
     -------
     Measurements
-        A list of :class:`Measurement` sorted by hole (row, col), with
-        ``failures``: a :class:`MeasureFailure` for every detected blob the
-        chain could not measure (and every hole whose covariance could not
-        be computed). ``selected`` is, on a thick plate, the
+        A list of :class:`Measurement` sorted by hole (row, col; a circles
+        target's in its order), with ``failures``: a :class:`MeasureFailure`
+        for every detected blob the chain could not measure (and every hole
+        whose covariance could not be computed), and ``detections``. Holes
+        flagged by the plate-level screen are ``rejected`` with the reason
+        (module docstring). ``selected`` is, on a thick plate, the
         two-rim pose on the plate's branch (``branch_note`` where that is not
         the hole's own best fit; ``rejected`` where the hole disagrees with
         the plate on either branch); on a thin one with two or more holes,
@@ -179,45 +195,88 @@ def measure(
         From detection: an unusable image, no hole.
     InsufficientDataError
         No hole could be measured.
+    FeatureNotFoundError
+        Many more blobs than the target has holes (a wrong target).
     """
     if failures is not None:
         warnings.warn("measure(failures=...) is deprecated: read the result's .failures", DeprecationWarning,
                       stacklevel=2)
-    camera, plate = Camera.from_spec(camera), Target.from_spec(plate)
-    K, coeffs, r, t = camera.K, camera.dist_coeffs, plate.hole_radius_mm, plate.thickness_mm
+    camera, plate = Camera.from_spec(camera), read_target(plate)
+    K, coeffs, t = camera.K, camera.dist_coeffs, plate.thickness_mm
     if not compensate_distortion:
         coeffs = np.zeros_like(coeffs)
     polarity = plate.polarity if polarity is None else polarity
     det: Detections = detect_holes(image, polarity=polarity, expected_count=plate.n_holes)
-    if len(det.blobs) >= 4 or min(plate.rows, plate.cols) == 1:
-        ids = identify_grid(det, plate.rows, plate.cols, x_axis_px=x_axis_px).ids
-    else:
-        ids = np.full((len(det.blobs), 2), -1)
+    check_blob_count(det, plate.n_holes)
+    ids, failed = _identify(det, plate, x_axis_px)
     options = image_edge_options(image, det.blobs, detector, t, edge_options)
-    out, failed = [], []
+    out = []
     for blob, hole in zip(det.blobs, ids):
+        if hole is None:
+            continue
         try:
-            out.append(_first_fit(image, blob, (int(hole[0]), int(hole[1])), K, coeffs, r, t, method, detector,
+            out.append(_first_fit(image, blob, hole, K, coeffs, _radius(plate, hole), t, method, detector,
                                   options))
         except EstimateError as exc:
             if strict:
                 raise
             failed.append(MeasureFailure(blob, f"{type(exc).__name__}: {exc}"))
-    if t > 0:
-        out = choose_thick_branches(out, image, K, coeffs, r, t, detector, options, None if strict else failed)
     if not out:
         raise InsufficientDataError("no hole could be measured")
-    if t == 0 and len(out) >= 2:
-        out = _select(out)
-    out = [_with_covariance(m, K, r, failed) for m in out]
+    flags = screen_holes(out)
+    if t > 0:
+        out = _choose_thick(out, flags, image, K, coeffs, t, detector, options, None if strict else failed)
+    elif len(out) >= 2:
+        out = choose_thin_branches(out, flags)
+    else:
+        out = [replace(m, rejected=f) for m, f in zip(out, flags)]
+    if not out:
+        raise InsufficientDataError("no hole could be measured")
+    out = [_with_covariance(m, K, m.candidates[0].radius, failed) for m in out]
     if failures is not None:
         failures.extend(failed)
-    return Measurements(sorted(out, key=lambda m: m.hole), failed)
+    order = {k: i for i, k in enumerate(plate.labels)}
+    return Measurements(sorted(out, key=lambda m: order.get(m.hole, -1)), failed, det)
 
 
-def _select(ms: list[Measurement]) -> list[Measurement]:
-    sel = select_coplanar([m.candidates for m in ms])
-    return [replace(m, selected=c) for m, c in zip(ms, sel.circles)]
+def _radius(plate, hole) -> float:
+    return plate.radius_of(hole) if plate.contains(hole) else plate.hole_radius_mm
+
+
+def _identify(det: Detections, plate, x_axis_px) -> tuple[list, list[MeasureFailure]]:
+    """Each blob's hole id (None: not one of the target's; its failure
+    recorded): a grid by :func:`estimate.identify_grid` ((-1, -1) where a
+    blob is off the grid, measured all the same), a circles target by
+    :func:`estimate.chain.layout.identify_layout`."""
+    if isinstance(plate, CircleTarget):
+        lay = identify_layout(det, plate, x_axis_px=x_axis_px)
+        why = dict(lay.unassigned)
+        failed = [MeasureFailure(b, why.get(i, "not one of the target's circles"))
+                  for i, (b, k) in enumerate(zip(det.blobs, lay.labels)) if k is None]
+        return list(lay.labels), failed
+    if len(det.blobs) >= 4 or min(plate.rows, plate.cols) == 1:
+        ids = identify_grid(det, plate.rows, plate.cols, x_axis_px=x_axis_px).ids
+    else:
+        ids = np.full((len(det.blobs), 2), -1)
+    return [(int(h[0]), int(h[1])) for h in ids], []
+
+
+def _choose_thick(out, flags, image, K, coeffs, t, detector, options, failed) -> list[Measurement]:
+    """The thick plate's branches: the unflagged holes through
+    :func:`estimate.chain.thick.choose_thick_branches` (one call per hole
+    radius: it takes one), then each flagged hole refitted from the branch
+    nearest their median normal and kept rejected
+    (:func:`estimate.chain.consensus.refit_flagged`)."""
+    groups: dict[float, list[Measurement]] = {}
+    for m, f in zip(out, flags):
+        if f is None:
+            groups.setdefault(m.candidates[0].radius, []).append(m)
+    chosen = []
+    for r, ms in groups.items():
+        chosen += choose_thick_branches(ms, image, K, coeffs, r, t, detector, options, failed)
+    reference = plate_median_normal(chosen)
+    return chosen + [refit_flagged(m, f, reference, image, K, coeffs, t, detector, options)
+                     for m, f in zip(out, flags) if f is not None]
 
 
 def _with_covariance(m: Measurement, K, r, failures) -> Measurement:

@@ -14,14 +14,15 @@ from ..edges.points import EdgePoints
 from ..fit.ellipse import EllipseFit
 from ..forward.geometry import Circle
 from ..thick.pose import TwoRimFit
-from .detect import Blob
+from .detect import Blob, Detections
 
 
 @dataclass(frozen=True, eq=False)
 class Measurement:
     """One hole through the chain.
 
-    ``hole`` (row, col) on the plate (-1, -1 where unidentified); ``blob``;
+    ``hole`` (row, col) on the plate (-1, -1 where unidentified), or a
+    circles target's circle id; ``blob``;
     ``edges`` as detected (distorted pixels); ``edges_undistorted`` (N, 2)
     pinhole pixels; ``used`` (N,) bool, the points the pose fit used;
     ``fit`` the single ellipse through them; ``candidates`` both closed-form
@@ -39,7 +40,7 @@ class Measurement:
     inspection; :func:`plate_normal` leaves it out), None otherwise.
     """
 
-    hole: tuple[int, int]
+    hole: tuple[int, int] | int | str
     blob: Blob
     edges: EdgePoints
     edges_undistorted: np.ndarray
@@ -77,11 +78,16 @@ class Measurements(list):
     """The holes of one image through the chain (a list of
     :class:`Measurement`, sorted by hole (row, col)), with ``failures``: a
     :class:`MeasureFailure` for every detected blob the chain could not
-    measure (and for every hole whose covariance could not be computed)."""
+    measure (and for every hole whose covariance could not be computed);
+    and ``detections``, the image's :class:`estimate.Detections` (the blobs
+    detection left out are its ``rejected``, each with its reason), None
+    where not given."""
 
-    def __init__(self, measurements: Iterable[Measurement] = (), failures: Iterable[MeasureFailure] = ()):
+    def __init__(self, measurements: Iterable[Measurement] = (), failures: Iterable[MeasureFailure] = (),
+                 detections: "Detections | None" = None):
         super().__init__(measurements)
         self.failures: list[MeasureFailure] = list(failures)
+        self.detections = detections
 
     def __repr__(self) -> str:
         return f"Measurements({list.__repr__(self)}, failures={self.failures!r})"

@@ -4,7 +4,7 @@ Image conics (``conic.py``: :class:`Conic`, :class:`Ellipse`), circles and
 spheres in the camera frame (``geometry.py``), their exact pinhole images
 (``projection.py``), Brown-Conrady lens distortion (``distortion.py``), the
 camera (``camera.py``: :class:`Camera`) and the plate of holes
-(``target.py``: :class:`Target`). The renderer draws its ground truth with
+(``target.py``: :class:`Target`, :class:`CircleTarget`, :func:`read_target`). The renderer draws its ground truth with
 it; the solver inverts it. Conventions: ``docs/conventions.md``.
 """
 
@@ -22,10 +22,11 @@ from .distortion import (
 )
 from .geometry import Circle, Sphere, plane_basis
 from .projection import project_circle, project_circles, project_points, project_sphere, projected_center
-from .target import PlateModel, Target
+from .target import TARGET_KINDS, CircleTarget, PlateModel, Target, TargetCircle, read_target
 
 __all__ = [
-    "Camera", "CameraModel", "Target", "PlateModel", "Conic", "Ellipse", "Circle", "Sphere", "plane_basis",
+    "Camera", "CameraModel", "Target", "PlateModel", "CircleTarget", "TargetCircle", "TARGET_KINDS",
+    "read_target", "Conic", "Ellipse", "Circle", "Sphere", "plane_basis",
     "project_circle", "project_circles", "project_points", "project_sphere", "projected_center",
     "distort_normalized", "distort_pixels", "distortion_jacobian", "normalized_to_pixels", "pixels_to_normalized",
     "radial_monotonic_limit", "undistort_normalized", "undistort_pixels",
