@@ -28,6 +28,7 @@ from .chain import (
     Blob,
     Detections,
     GridIdentification,
+    LayoutIdentification,
     MeasureFailure,
     Measurement,
     Measurements,
@@ -37,10 +38,13 @@ from .chain import (
     detect_holes,
     distorted_rims,
     identify_grid,
+    identify_layout,
     image_edge_options,
+    joint_pose_covariance,
     measure,
     plate_normal,
     rim_images,
+    screen_holes,
     support_radius_px,
 )
 from .edges import (
@@ -162,6 +166,7 @@ __all__ = [
     "RimSplit", "split_rims", "TwoRimFit", "fit_two_rim_pose", "common_mode_covariance",
     # measuring chain
     "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "identify_grid",
+    "LayoutIdentification", "identify_layout", "screen_holes", "joint_pose_covariance",
     "Measurement", "Measurements", "MeasureFailure", "PlateNormal", "measure", "plate_normal", "distorted_rims",
     "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
 ]

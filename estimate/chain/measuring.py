@@ -89,10 +89,10 @@ from .results import MeasureFailure, Measurement, Measurements, PlateNormal, eff
 from .thick import both_branches, choose_thick_branches
 
 
-def pose_covariance(two: TwoRimFit, m: "Measurement | None" = None, K=None) -> tuple[np.ndarray, np.ndarray]:
-    """Centre (3, 3, mm^2) and normal (3, 3, rad^2) covariances from a two-rim
-    fit's parameters (c, alpha, beta): dn = alpha u + beta v. With the
-    measurement ``m`` (whose ``used`` points the fit took), plus the
+def joint_pose_covariance(two: TwoRimFit, m: "Measurement | None" = None, K=None) -> np.ndarray:
+    """The joint covariance (6, 6) of a two-rim fit's centre (mm) and unit
+    normal from its parameters (c, alpha, beta): dn = alpha u + beta v. With
+    the measurement ``m`` (whose ``used`` points the fit took), plus the
     detector's common-mode grey-level noise
     (:func:`estimate.common_mode_covariance`; the gains are along the
     distorted image's normals, which the undistortion turns by far less than
@@ -101,8 +101,17 @@ def pose_covariance(two: TwoRimFit, m: "Measurement | None" = None, K=None) -> t
     gains = None if m is None else m.edges.common_gain_px
     if gains is not None and np.any(m.edges.common_sigma > 0):
         cov = cov + common_mode_covariance(two, m.edges_undistorted[m.used], K, gains[m.used], m.edges.common_sigma)
-    B = two.normal_basis.T  # (3, 2)
-    return cov[:3, :3], B @ cov[3:5, 3:5] @ B.T
+    G = np.zeros((6, 5))
+    G[:3, :3] = np.eye(3)
+    G[3:, 3:5] = two.normal_basis.T
+    return G @ cov[:5, :5] @ G.T
+
+
+def pose_covariance(two: TwoRimFit, m: "Measurement | None" = None, K=None) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (3, 3, mm^2) and normal (3, 3, rad^2) covariances of a two-rim
+    fit: the diagonal blocks of :func:`joint_pose_covariance`."""
+    cov = joint_pose_covariance(two, m, K)
+    return cov[:3, :3], cov[3:, 3:]
 
 
 def _first_fit(image, blob, hole, K, coeffs, r, t, method, detector, options):
@@ -321,4 +330,4 @@ def plate_normal(measurements) -> PlateNormal:
     return PlateNormal(n, sigma, len(ms))
 
 
-__all__ = ["measure", "plate_normal", "pose_covariance"]
+__all__ = ["measure", "plate_normal", "pose_covariance", "joint_pose_covariance"]
