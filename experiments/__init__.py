@@ -6,7 +6,8 @@ uncertainty -> experiments. Packages by the paper's sections and steps:
 (Section V-B re-created on renders), :mod:`.budget` (the error budget); and
 the shared modules :mod:`.store`, :mod:`.runner`, :mod:`.frame_cache`,
 :mod:`.writers`, :mod:`.versions`, :mod:`.assertions`, :mod:`.pytest_plugin`,
-:mod:`.paper` and :mod:`.cli`.
+:mod:`.propagation`, :mod:`.paper` and :mod:`.cli`; :mod:`.measure` (a user's
+own images measured, ``circlepose measure``).
 
 Public face (loaded on first use, so that the CLI's ``--help`` stays fast):
 
@@ -17,15 +18,18 @@ Public face (loaded on first use, so that the CLI's ``--help`` stays fast):
   :func:`atomic_write_text`, :func:`software_versions`;
 - :func:`assert_pose_close`, :func:`pose_deviation`, :class:`PoseDeviation`
   and the pytest plugin;
+- :func:`measure_image` (``circlepose measure``): a user's image, calibration
+  and target in, each hole's pose with its whole uncertainty out
+  (:mod:`.measure`);
 - the errors :class:`ExperimentError`, :class:`ConfigError`, :class:`StoreError`,
-  :class:`MissingComponentError`.
+  :class:`MissingComponentError`, :class:`MeasureInputError`.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from .errors import ConfigError, ExperimentError, MissingComponentError, StoreError
+from .errors import ConfigError, ExperimentError, MeasureInputError, MissingComponentError, StoreError
 
 #: Public name -> (module, attribute); attribute None: the module itself.
 _LAZY = {
@@ -35,9 +39,10 @@ _LAZY = {
     "run_trials": ("runner", "run_trials"), "recompute_section_va": ("section_va", "recompute_section_va"),
     "section_va": ("section_va", None), "Trial": ("store", "Trial"), "TrialStore": ("store", "TrialStore"),
     "atomic_write_text": ("store", "atomic_write_text"), "software_versions": ("versions", "software_versions"),
+    "measure_image": ("measure", "measure_image"), "MeasureResult": ("measure", "MeasureResult"),
 }
 
-__all__ = ["ConfigError", "ExperimentError", "MissingComponentError", "StoreError", *_LAZY]
+__all__ = ["ConfigError", "ExperimentError", "MeasureInputError", "MissingComponentError", "StoreError", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -103,6 +103,35 @@ def calibrate_command(images: List[Path] = typer.Argument(..., help="rendered vi
     typer.echo(f"calibration: {path}")
 
 
+@app.command("measure")
+def measure_command(
+        images: List[Path] = typer.Argument(..., help="images to measure: 8- or 16-bit PNG/TIFF, float TIFF, .npy"),
+        calib_file: Path = typer.Option(..., "--calib", help="calibration: the JSON of `circlepose calibrate` or an "
+                                                             "OpenCV YAML (camera_matrix, distortion_coefficients, "
+                                                             "optional covariance)"),
+        target: Path = typer.Option(..., "--target", help="target file (TOML or JSON, a \\[target] table: kind = "
+                                                          "\"grid\" or \"circles\")"),
+        out: Path = typer.Option(Path("out/measure"), "--out", help="output folder"),
+        overlay: bool = typer.Option(True, "--overlay/--no-overlay", help="write <stem>_overlay.png"),
+        posterior: bool = typer.Option(False, "--posterior", help="also each pose's emcee posterior (thin plates)"),
+        x_axis: Optional[str] = typer.Option(None, "--x-axis", metavar="DU,DV",
+                                             help="rough image direction of the target's +x (default 1,0)"),
+        prior_normal: Optional[str] = typer.Option(None, "--prior-normal", metavar="NX,NY,NZ",
+                                                   help="prior plate normal (camera frame, towards the camera) "
+                                                        "for --posterior's branch weights"),
+        prior_sd_deg: Optional[float] = typer.Option(None, "--prior-sd-deg", help="its angular sd (deg)")) -> None:
+    """Measure each hole's 3-D pose with its uncertainty (edge noise, calibration, edge offset) in your own
+    images: OUT/<stem>.json, OUT/<stem>.csv and OUT/<stem>_overlay.png per image."""
+    from .measure import run_measure  # lazy: keeps `circlepose --help` fast (solver, calib)
+
+    try:
+        paths = run_measure(images, calib_file, target, out, overlay=overlay, posterior=posterior, x_axis=x_axis,
+                            prior_normal=prior_normal, prior_sd_deg=prior_sd_deg, echo=typer.echo)
+    except ExperimentError as exc:
+        _fail(exc)
+    typer.echo(f"measure: {len(paths)} files in {out}")
+
+
 def main() -> None:
     """Entry point of the ``circlepose`` console script."""
     app(prog_name="circlepose")

@@ -22,3 +22,9 @@ class StoreError(ExperimentError):
 
 class MissingComponentError(ExperimentError):
     """A part of the project this command needs does not exist yet."""
+
+
+class MeasureInputError(ExperimentError, ValueError):
+    """An input of ``circlepose measure`` that cannot be measured: a missing
+    or corrupt file, an unknown key, an image of the wrong size for the
+    calibration, nothing found in the image."""

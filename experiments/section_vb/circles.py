@@ -16,6 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..errors import ExperimentError
+from ..propagation import central_jacobian, parameter_steps, propagated_covariance
 from .calibration import calibration_parameters
 from .outputs import circle_outputs, hole_points, paper_angles_deg, truth_vector
 
@@ -83,8 +84,9 @@ def circle_uncertainties(measurements: dict, holes, cal, scene, progress: bool =
     order; ``s`` the edge detector's per-point sigma) mapped to angles and world
     coordinates. Calibration: central differences of the whole chain
     (undistortion of the edge points, two-rim fit, world mapping, reference
-    normal) in each calibrated parameter, ``J Sigma_calib J^T`` with the
-    calibration's full covariance (intrinsics and pose together)."""
+    normal) in each calibrated parameter (:mod:`experiments.propagation`),
+    ``J Sigma_calib J^T`` with the calibration's full covariance (intrinsics
+    and pose together)."""
     names, theta, unpack = calibration_parameters(cal)
     Sigma = np.asarray(cal.covariance, float)
     K, dist, R, t = unpack(theta)
@@ -114,16 +116,10 @@ def circle_uncertainties(measurements: dict, holes, cal, scene, progress: bool =
         G = _fit_output_jacobian(fit, R)
         s = slice(3 + 6 * i, 9 + 6 * i)
         cov_edge[s, s] = G @ fit.covariance[:5, :5] @ G.T
-    sd = np.sqrt(np.maximum(np.diag(Sigma), 0.0))
-    J = np.zeros((n_out, len(theta)))
-    for j in tqdm(range(len(theta)), desc="calibration sensitivities", disable=not progress, leave=False):
-        h = 0.5 * sd[j] if sd[j] > 0 else 1e-6 * max(abs(theta[j]), 1.0)
-        tp, tm = theta.copy(), theta.copy()
-        tp[j] += h
-        tm[j] -= h
-        starts = [f.front for f in fits]
-        J[:, j] = (outputs(tp, starts)[0] - outputs(tm, starts)[0]) / (2 * h)
-    cov_calib = J @ Sigma @ J.T
+    starts = [f.front for f in fits]
+    bar = (lambda it: tqdm(it, desc="calibration sensitivities", leave=False)) if progress else None
+    J = central_jacobian(lambda th: outputs(th, starts)[0], theta,
+                         parameter_steps(theta, np.sqrt(np.maximum(np.diag(Sigma), 0.0))), bar)
     truth = truth_vector(scene, holes)
-    return CircleResults(list(holes), y0, cov_edge, 0.5 * (cov_calib + cov_calib.T), truth, fits,
+    return CircleResults(list(holes), y0, cov_edge, propagated_covariance(J, Sigma), truth, fits,
                          {h: measurements[h] for h in holes})
