@@ -16,7 +16,7 @@ exact truth: ``synthetic.py``. Imports :mod:`estimate`, never ``render`` or
 ``experiments``. Conventions: ``docs/conventions.md``.
 """
 
-from .calibration import Calibration
+from .calibration import Calibration, load_calibration, validated_calibration
 from .cli import calibrate_files, cli_calibrate
 from .core import calibrate_from_edges
 from .errors import (
@@ -65,6 +65,8 @@ __all__ = [
     "calibrate_detected",
     "calibrate_files",
     "calibrate_images",
+    "load_calibration",
+    "validated_calibration",
     "cli_calibrate",
     "default_camera",
     "detect_view",

@@ -17,7 +17,7 @@ it with ``cv2.FileStorage(path, cv2.FILE_STORAGE_READ).getNode("camera_matrix").
 :meth:`Calibration.load` reads either (by content), a YAML written by
 OpenCV's tools too (without a covariance: ``has_covariance`` is False, the
 intrinsics are then taken as exact by whoever propagates them), and
-validates what it reads (:func:`validated`): finite values of the right
+validates what it reads (:func:`validated_calibration`): finite values of the right
 shapes, a valid K, known keys, a symmetric positive semi-definite
 covariance that matches its names; any failure is an
 :class:`calib.InvalidCalibInputError` naming the file and the field.
@@ -138,7 +138,7 @@ class Calibration:
     def load(cls, path: str | Path) -> "Calibration":
         """Read a calibration file: the JSON of :meth:`save`, or an OpenCV
         FileStorage YAML (:func:`load_opencv_yaml`), told apart by content;
-        validated (:func:`validated`)."""
+        validated (:func:`validated_calibration`)."""
         return load_calibration(path)
 
     def save_opencv_yaml(self, path: str | Path) -> None:
@@ -257,7 +257,7 @@ def _pose_name(name: str) -> bool:
     return len(name) >= 3 and name[0] in "rt" and name[-1] in "xyz" and name[1:-1].isdigit()
 
 
-def validated(cal: Calibration, path: str | Path = "calibration") -> Calibration:
+def validated_calibration(cal: Calibration, path: str | Path = "calibration") -> Calibration:
     """``cal`` after the checks of a calibration read from ``path``: a valid K
     (:class:`estimate.Camera`'s checks: finite, upper triangular, K[2, 2] = 1,
     fx, fy > 0), five finite distortion coefficients, a positive image size,
@@ -303,7 +303,7 @@ def _read_json(r: _Reader) -> dict:
 
 def load_json(path: str | Path) -> Calibration:
     """Read a calibration written by :func:`save_json`, validated
-    (:func:`validated`; unknown keys refused).
+    (:func:`validated_calibration`; unknown keys refused).
 
     Raises :class:`InvalidCalibInputError` for a file of another format, a
     missing or malformed field, or a bad value, naming it.
@@ -348,7 +348,7 @@ def load_json(path: str | Path) -> Calibration:
         residual_sigma_px=r.number(d["residual_sigma_px"], "residual_sigma_px", finite=False),
         info=d.get("info", {}),
     )
-    return validated(cal, path)
+    return validated_calibration(cal, path)
 
 
 def save_opencv_yaml(cal: Calibration, path: str | Path) -> None:
@@ -409,11 +409,11 @@ def load_opencv_yaml(path: str | Path) -> Calibration:
     ``image_height``, ``extrinsic_parameters``, the reprojection errors and,
     when present, ``covariance`` (n, n) over ``covariance_parameters``
     (default: the first n of :data:`CAMERA_PARAMETERS`). Unknown top-level
-    keys are refused; the result is :func:`validated`."""
+    keys are refused; the result is :func:`validated_calibration`."""
     r = _Reader(path)
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
+    except (cv2.error, SystemError) as exc:  # OpenCV's parser raises SystemError on some malformed files
         raise r.fail("OpenCV FileStorage", f"cannot be read: {str(exc).strip().splitlines()[-1]}") from exc
     if not fs.isOpened():
         raise r.fail("OpenCV FileStorage", "cannot be opened")
@@ -462,7 +462,7 @@ def load_opencv_yaml(path: str | Path) -> Calibration:
         )
     finally:
         fs.release()
-    return validated(cal, path)
+    return validated_calibration(cal, path)
 
 
 def load_calibration(path: str | Path) -> Calibration:
@@ -486,4 +486,4 @@ def load_calibration(path: str | Path) -> Calibration:
 
 
 __all__ = ["Calibration", "save_json", "load_json", "save_opencv_yaml", "load_opencv_yaml", "load_calibration",
-           "validated", "FORMAT", "CAMERA_PARAMETERS", "JSON_KEYS", "YAML_KEYS"]
+           "validated_calibration", "FORMAT", "CAMERA_PARAMETERS", "JSON_KEYS", "YAML_KEYS"]

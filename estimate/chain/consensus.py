@@ -14,12 +14,14 @@ drags the plate's pose. So, before anything is chosen for the whole plate:
   plate's own median, or whose residual is many times its own edge noise;
   each flag says why. Flagged holes take no part in the branch choice or
   the plate's pose, and are reported ``rejected`` with their reason.
-* :func:`choose_thin_branches` (thin plate): the coplanar choice
-  (:func:`estimate.select_coplanar`) over the unflagged holes, then the hole
-  farthest from the common normal is dropped and the choice redone while it
-  is an outlier against the others' spread (so a bad hole that the screen
-  missed cannot carry the plate's choice either); every hole then takes its
-  branch nearest the common normal. With fewer than two voting holes no
+* :func:`choose_thin_branches` (thin plate): the unflagged holes vote for
+  the candidate normal most of them agree with, each hole's squared angle
+  capped (:func:`robust_reference`: a bad hole that the screen missed costs
+  the same whichever branch the plate takes, so it cannot carry the
+  choice); the coplanar choice (:func:`estimate.select_coplanar`) over the
+  holes that agree with it, then the hole farthest from the common normal
+  dropped while it is an outlier against the others' spread; every hole
+  then takes its branch nearest the common normal. With fewer than two voting holes no
   branch is chosen (one image of one circle cannot choose: both are
   reported by the caller).
 * :func:`refit_flagged` (thick plate): a flagged hole is refitted with the
@@ -66,6 +68,11 @@ MIN_HOLES_FOR_MEDIAN = 3
 OUTLIER_MADS = 6.0
 #: ... and above this floor (deg).
 OUTLIER_FLOOR_DEG = 2.0
+#: A hole's squared angle to a candidate plate normal counts up to this
+#: angle (deg) in the robust choice of the reference: beyond it a hole is off
+#: whichever branch the plate takes (the wrong branches of a plate's holes
+#: spread by a few degrees; their right ones by the edge noise, ~0.1 deg).
+TRUNCATION_DEG = 2.0
 #: The image holds too many blobs for the target when the surplus exceeds
 #: this many times its holes (and one).
 SURPLUS_FACTOR = 1.0
@@ -126,12 +133,39 @@ def _robust_limit_deg(angles: np.ndarray) -> float:
     return max(OUTLIER_MADS * mad, OUTLIER_FLOOR_DEG)
 
 
+def robust_reference(ms: Sequence[Measurement], voters: Sequence[int]) -> np.ndarray:
+    """The candidate normal that the most voting holes agree with: each
+    hole's nearest branch to it costs its squared angle capped at
+    :data:`TRUNCATION_DEG` (a hole far off both ways costs the same
+    whichever the plate's branch is; :func:`estimate.select_coplanar`'s
+    uncapped sum lets one such hole outweigh all the others)."""
+    normals = np.array([[c.normal for c in ms[i].candidates] for i in voters])  # (M, 2, 3)
+    refs = normals.reshape(-1, 3)
+    ang = np.rad2deg(np.arccos(np.clip(np.einsum("rk,mbk->rmb", refs, normals), -1.0, 1.0))).min(axis=2)
+    capped = np.minimum(ang, TRUNCATION_DEG) ** 2
+    cost = capped.sum(axis=1) + 1e-9 * (ang ** 2).sum(axis=1)  # ties: the plain sum
+    return refs[int(np.argmin(cost))]
+
+
 def common_normal(ms: Sequence[Measurement], voters: Sequence[int]) -> tuple[np.ndarray | None, list[int], dict]:
-    """The voting holes' common normal by the coplanar choice, with the holes
-    it dropped as outliers (module docstring): ``(normal or None, dropped,
-    {hole index: reason})``. None with fewer than two voters."""
+    """The voting holes' common normal (module docstring): the coplanar
+    choice (:func:`estimate.select_coplanar`) over the holes whose nearest
+    branch lies near the robust reference (:func:`robust_reference`; within
+    :data:`OUTLIER_MADS` robust sds of the holes' angles to it, at least
+    :data:`OUTLIER_FLOOR_DEG`), then the farthest hole dropped while it is an
+    outlier against the others' spread. Returns ``(normal or None, dropped,
+    {hole index: reason})``; None with fewer than two voters."""
     voters = list(voters)
     dropped, why = [], {}
+    if len(voters) >= MIN_HOLES_FOR_MEDIAN:
+        ref = robust_reference(ms, voters)
+        off = np.array([min(float(_angle_deg(c.normal, ref)) for c in ms[i].candidates) for i in voters])
+        limit = _robust_limit_deg(off)
+        for i, a in zip(list(voters), off):
+            if a > limit:
+                voters.remove(i)
+                dropped.append(i)
+                why[i] = f"normal {a:.2f} deg from the plate's common normal either way (limit {limit:.2f} deg)"
     while len(voters) >= 2:
         sel = select_coplanar([ms[i].candidates for i in voters])
         if len(voters) < MIN_HOLES_FOR_MEDIAN:
@@ -201,6 +235,6 @@ def check_blob_count(detections: Detections, n_holes: int) -> None:
             f"hole{'s' if n_holes != 1 else ''}: is it the right target?")
 
 
-__all__ = ["screen_holes", "common_normal", "choose_thin_branches", "plate_median_normal", "refit_flagged",
+__all__ = ["screen_holes", "robust_reference", "common_normal", "choose_thin_branches", "plate_median_normal", "refit_flagged",
            "check_blob_count", "RESIDUAL_FACTOR", "RESIDUAL_FLOOR_PX", "RESIDUAL_SIGMAS", "SIZE_FACTOR",
-           "FILL_TOLERANCE", "OUTLIER_MADS", "OUTLIER_FLOOR_DEG"]
+           "FILL_TOLERANCE", "OUTLIER_MADS", "OUTLIER_FLOOR_DEG", "TRUNCATION_DEG"]

@@ -148,6 +148,7 @@ def detect_holes(
     border_px: int = 2,
     saturation: float | None = None,
     max_saturated_fraction: float = 0.5,
+    area_ratios: tuple[float, float] = (MIN_AREA_RATIO, MAX_AREA_RATIO),
 ) -> Detections:
     """Find the back-lit holes (bright blobs) or sphere outlines (dark blobs).
 
@@ -172,6 +173,10 @@ def detect_holes(
         and none for floating-point ones.
     max_saturated_fraction : float
         An image with more saturated pixels than this is refused.
+    area_ratios : (float, float)
+        Blobs whose area is below the first or above the second times the
+        median blob's are rejected (too small, merged); widen it for holes of
+        several sizes.
 
     Returns
     -------
@@ -206,7 +211,7 @@ def detect_holes(
             continue
         r0, c0, r1, c1 = props.bbox
         kept.append(Blob(props.label, centroid, float(props.area), (c0, r0, c1 - 1, r1 - 1), _moment_ellipse(props)))
-    kept, rejected = _area_outliers(kept, rejected)
+    kept, rejected = _area_outliers(kept, rejected, *area_ratios)
     if expected_count is not None and len(kept) > expected_count:
         kept, rejected = _surplus(kept, rejected, int(expected_count))
     if not kept:
@@ -215,16 +220,16 @@ def detect_holes(
     return Detections(tuple(kept), tuple(rejected), t, polarity, labels, img.shape)
 
 
-def _area_outliers(kept, rejected):
+def _area_outliers(kept, rejected, min_ratio=MIN_AREA_RATIO, max_ratio=MAX_AREA_RATIO):
     if len(kept) < 3:
         return kept, rejected
     areas = np.array([b.area_px for b in kept])
     med = np.median(areas)
     good = []
     for b, a in zip(kept, areas):
-        if a > MAX_AREA_RATIO * med:
+        if a > max_ratio * med:
             rejected.append(Rejection(b.label, b.centroid, b.area_px, f"merged: area {a / med:.2f} x the median blob's"))
-        elif a < MIN_AREA_RATIO * med:
+        elif a < min_ratio * med:
             rejected.append(Rejection(b.label, b.centroid, b.area_px, f"too small: area {a / med:.2f} x the median blob's"))
         else:
             good.append(b)

@@ -84,7 +84,8 @@ def _spread_triples(c: np.ndarray, k: int) -> list[tuple[int, int, int]]:
         pts = pts[np.linspace(0, len(pts) - 1, 12).astype(int)]
     tri = np.array(list(itertools.combinations(pts.tolist(), 3)))
     p = c[tri]
-    area = 0.5 * np.abs(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    a, b = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
     order = np.argsort(-area)
     chosen, used = [], set()
     for t in order:

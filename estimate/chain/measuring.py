@@ -81,7 +81,7 @@ from ..solver.position import circle_pose
 from ..thick.common_mode import common_mode_covariance
 from ..thick.pose import TwoRimFit, fit_two_rim_pose
 from .consensus import check_blob_count, choose_thin_branches, plate_median_normal, refit_flagged, screen_holes
-from .detect import Detections, detect_holes
+from .detect import MAX_AREA_RATIO, MIN_AREA_RATIO, Detections, detect_holes
 from .grid import identify_grid
 from .layout import identify_layout
 from .recipe import image_edge_options, support_radius_px, undistort_edges
@@ -215,7 +215,10 @@ def measure(
     if not compensate_distortion:
         coeffs = np.zeros_like(coeffs)
     polarity = plate.polarity if polarity is None else polarity
-    det: Detections = detect_holes(image, polarity=polarity, expected_count=plate.n_holes)
+    radii = plate.hole_radii()
+    spread = float(radii.max() / radii.min()) ** 2  # holes of several sizes: their areas differ by that much
+    det: Detections = detect_holes(image, polarity=polarity, expected_count=plate.n_holes,
+                                   area_ratios=(MIN_AREA_RATIO / spread, MAX_AREA_RATIO * spread))
     check_blob_count(det, plate.n_holes)
     ids, failed = _identify(det, plate, x_axis_px)
     options = image_edge_options(image, det.blobs, detector, t, edge_options)

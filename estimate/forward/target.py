@@ -221,11 +221,11 @@ class Target:
         text = str(spec).strip()
         if text in ("", "default"):
             return cls()
+        if text.startswith("{"):
+            return cls.from_dict(_json_spec(text))
         path = Path(text)
         if path.suffix.lower() in (".json", ".toml") or path.is_file():
             return cls.load(path)
-        if text.startswith("{"):
-            return cls.from_dict(_json_spec(text))
         try:
             pairs = dict(item.split("=", 1) for item in text.split(","))
         except ValueError as exc:
@@ -419,11 +419,10 @@ def read_target(spec: Any = None):
         d = spec
     elif isinstance(spec, (str, Path)):
         text = str(spec).strip()
-        path = Path(text)
-        if path.suffix.lower() in (".json", ".toml") or (text and path.is_file()):
-            d = read_target_file(path)
-        elif text.startswith("{"):
+        if text.startswith("{"):
             d = _json_spec(text)
+        elif Path(text).suffix.lower() in (".json", ".toml") or (text and Path(text).is_file()):
+            d = read_target_file(text)
     if d is None:
         return Target.from_spec(spec)
     return TARGET_KINDS[_kind_of(target_table(d))].from_dict(d)

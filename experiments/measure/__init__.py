@@ -22,11 +22,11 @@ from .camera import CameraParameters
 from .command import run_measure
 from .files import write_outputs
 from .inputs import read_image
-from .offset_prior import EDGE_OFFSETS, MOMENT_EDGE_OFFSET
+from .offset_prior import EDGE_OFFSETS, default_edge_offset
 from .overlay import draw_overlay
 from .plate import PlatePose
 from .result import COMPONENTS, FORMAT, HolePose, MeasureResult, RejectedBlob
 
 __all__ = ["measure_image", "run_measure", "write_outputs", "draw_overlay", "read_image", "MeasureResult",
            "HolePose", "PlatePose", "RejectedBlob", "PoseBudget", "CameraParameters", "TERMS", "COMPONENTS",
-           "FORMAT", "BRANCH_NOTE", "EDGE_OFFSETS", "MOMENT_EDGE_OFFSET"]
+           "FORMAT", "BRANCH_NOTE", "EDGE_OFFSETS", "default_edge_offset"]

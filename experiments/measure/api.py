@@ -32,7 +32,7 @@ from .budget import COMPONENTS_SHARED, PoseBudget, pose_budget
 from .camera import CameraParameters
 from .consistency import NO_SCALE, edge_scale
 from .inputs import as_image, camera_parameters, check_image_size, read_target
-from .offset_prior import EDGE_OFFSETS
+from .offset_prior import default_edge_offset
 from .plate import plate_pose
 from .points import HolePoints
 from .posterior import hole_posterior
@@ -113,22 +113,32 @@ def _likely_ids(ms, target, points) -> list:
     return out
 
 
+#: Blobs detection left out are reported when their area is within this
+#: band of the measured holes' median: a hole cut by the border or merged with
+#: its neighbour, not the lit background around the plate or a noise speck.
+REPORTED_AREA_BAND = (0.1, 4.0)
+
+
 def _rejected_blobs(ms, target) -> list[RejectedBlob]:
     det = ms.detections
-    items = [(r.centroid, r.area_px, f"detection: {r.reason}") for r in (det.rejected if det is not None else ())]
+    med = float(np.median([m.blob.area_px for m in ms]))
+    lo, hi = REPORTED_AREA_BAND
+    items = [(r.centroid, r.area_px, f"detection: {r.reason}") for r in (det.rejected if det is not None else ())
+             if lo * med <= r.area_px <= hi * med]
     items += [(f.blob.centroid, f.blob.area_px, f"measurement: {f.reason}") for f in ms.failures
               if not f.reason.startswith("covariance")]
     ids = _likely_ids(ms, target, [c for c, _, _ in items])
     return [RejectedBlob((float(c[0]), float(c[1])), float(a), why, i) for (c, a, why), i in zip(items, ids)]
 
 
-def _offset_prior(edge_offset, detector: str) -> EdgeOffset | None:
+def _offset_prior(edge_offset, detector: str, thickness_mm: float) -> EdgeOffset | None:
     if isinstance(edge_offset, EdgeOffset) or edge_offset is None:
         return edge_offset
     if edge_offset == "default":
-        if detector not in EDGE_OFFSETS:
+        offset = default_edge_offset(detector, thickness_mm)
+        if offset is None:
             raise MeasureInputError(f"no characterised edge offset for the {detector!r} detector: give edge_offset")
-        return EDGE_OFFSETS[detector]
+        return offset
     raise MeasureInputError(f"edge_offset must be 'default', None or an EdgeOffset, got {edge_offset!r}")
 
 
@@ -187,7 +197,7 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
     params: CameraParameters = camera_parameters(calibration)
     tgt = read_target(target)
     check_image_size(img, params.camera)
-    offset = _offset_prior(edge_offset, detector)
+    offset = _offset_prior(edge_offset, detector, tgt.thickness_mm)
     try:
         ms = estimate.measure(img, params.camera, tgt, x_axis_px=tuple(float(v) for v in x_axis_px),
                               detector=detector)
