@@ -181,7 +181,7 @@ def run_calibration(trial: Trial, store: TrialStore) -> calib.Calibration:
 # --------------------------------------------------------------------------- measured frames
 def frame_trial(cal_trial: Trial, j: int) -> Trial:
     return Trial({"kind": "frame", "calibration": cal_trial.key, "thickness_mm": cal_trial.params["thickness_mm"],
-                  "spp": cal_trial.params["spp"], "v": 1}, seed=100 * cal_trial.seed + j)
+                  "spp": cal_trial.params["spp"], "v": 2}, seed=100 * cal_trial.seed + j)
 
 
 def frame_scene(trial: Trial) -> render.Scene:

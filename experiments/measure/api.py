@@ -11,9 +11,11 @@ covariance of all of them, correlations across holes included
 (:mod:`.plate`). Where one image cannot choose a hole's branch (a target of
 one circle, or fewer than two usable holes) both branches are reported and
 the result says so. The edge term is checked against the plate's own
-consistency, and scaled up where the holes disagree by more than it allows
-(:mod:`.consistency`). Optionally each pose's emcee posterior from its edge
-points (:mod:`.posterior`).
+consistency, and scaled to the holes' scatter about the plate's common
+normal and known layout (:mod:`.consistency`). A rejected hole's pose is kept for inspection, its
+edge term scaled by its own fit residual (over its edge noise); it takes no
+part in the plate's pose. Optionally each pose's emcee posterior from its
+edge points (:mod:`.posterior`).
 """
 
 from __future__ import annotations
@@ -145,7 +147,8 @@ def _offset_prior(edge_offset, detector: str, thickness_mm: float) -> EdgeOffset
 def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1.0, 0.0),
                   detector: str = "moment", edge_offset="default", calibration_term: bool = True,
                   posterior: bool = False, prior_normal: Sequence[float] | None = None,
-                  prior_sd_deg: float | None = None, edge_check: bool = True, seed: int | None = 0) -> MeasureResult:
+                  prior_sd_deg: float | None = None, edge_check: bool = True, seed: int | None = 0,
+                  posterior_options: dict | None = None) -> MeasureResult:
     """Measure every hole of a target in one image, with each pose's whole
     first-order uncertainty.
 
@@ -175,13 +178,16 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
     posterior : bool
         Also run each pose's emcee posterior (:mod:`.posterior`; thin plates).
     edge_check : bool
-        Scale the edge term by the plate's own consistency where its holes
-        disagree by more than it allows (:mod:`.consistency`).
+        Scale the edge term to the plate's own consistency: its holes'
+        scatter about their common normal and known layout (:mod:`.consistency`).
     prior_normal, prior_sd_deg
         A prior on the plate's normal (camera frame, towards the camera) and
         its angular sd (deg) for the posterior's branch weights.
     seed : int, optional
         The posterior's seed.
+    posterior_options : dict, optional
+        More keyword arguments of :func:`uncertainty.posterior` (e.g.
+        ``max_steps``, ``n_walkers``).
 
     Returns
     -------
@@ -218,6 +224,10 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
         scale = edge_scale(tgt.hole_centers([reported[i][0].hole for i in use]),
                            values.reshape(-1, 6)[use], edge[use])
         edge = np.array([scale.apply(c) for c in edge])
+    # a rejected hole's points do not follow the model: its edge term at least from its own residual
+    for i, (m, _, _, fit, _) in enumerate(reported):
+        if m.rejected is not None and np.isfinite(m.sigma_px) and m.sigma_px > 0:
+            edge[i] *= max(1.0, (float(fit.rms_px) / float(m.sigma_px)) ** 2)
     budget: PoseBudget = pose_budget([hp for _, _, hp, _, _ in reported], values, edge, params, offset,
                                      calibration_term)
     holes = []
@@ -228,7 +238,8 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
                               float(fit.rms_px), float(m.sigma_px), int(len(hp.points_px))))
     if posterior:
         holes = [hole_posterior(h, hp, K, dist, budget.block(i, COMPONENTS_SHARED[0]) +
-                                budget.block(i, COMPONENTS_SHARED[1]), prior_normal, prior_sd_deg, seed)
+                                budget.block(i, COMPONENTS_SHARED[1]), prior_normal, prior_sd_deg, seed,
+                                posterior_options)
                  for i, (h, (_, _, hp, _, _)) in enumerate(zip(holes, reported))]
     use = [i for i, h in enumerate(holes) if h.branch is None and h.rejected is None]
     plate = None
@@ -248,7 +259,7 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
 
 def _notes(params, holes, offset, calibration_term, plate, scale) -> list[str]:
     notes = []
-    if scale.center > 1 or scale.normal > 1:
+    if scale.center != 1 or scale.normal != 1:
         notes.append(f"edge term scaled by the plate's own consistency (Birge ratio squared): centres x "
                      f"{scale.center:.2f} (chi2 {scale.center_chi2:.1f} / {scale.center_nu}), normals x "
                      f"{scale.normal:.2f} (chi2 {scale.normal_chi2:.1f} / {scale.normal_nu})")

@@ -20,11 +20,16 @@ rigid motion, so their disagreement is measured on the image alone:
   ``nu = 3 H - 6``.
 
 The terms shared by all holes (calibration, edge offset) move all of them
-nearly alike and cancel in these differences. Where ``chi2 / nu`` (the
-Birge ratio squared) exceeds 1 the edge term of every hole is scaled by
-it, centre and normal separately (never scaled down: with the model right,
-``chi2 / nu`` scatters about 1 by ``sqrt(2 / nu)``). With fewer than
-:data:`MIN_HOLES` usable holes there is nothing to compare and no scale.
+nearly alike and cancel in these differences. The edge term of every hole
+is then scaled by ``chi2 / nu`` (the a-posteriori variance factor of a
+least-squares fit, the Birge ratio squared), centre and normal separately:
+up where the holes disagree by more than the model allows, down where by
+less (on the rendered 6 mm plate the two-rim fit's covariance is ~1.8 times
+the holes' scatter: ``bench/bench_measure_coverage.py``). With the model
+right ``chi2 / nu`` scatters about 1 by ``sqrt(2 / nu)``, so below
+:data:`MIN_NU_TWO_SIDED` degrees of freedom the scale only goes up, and with
+fewer than :data:`MIN_HOLES` usable holes there is nothing to compare and
+no scale.
 """
 
 from __future__ import annotations
@@ -39,12 +44,22 @@ from estimate import plane_basis
 
 #: Fewest unrejected holes for the check.
 MIN_HOLES = 3
+#: Fewest degrees of freedom for the scale to go below 1 (its relative sd is
+#: then sqrt(2 / nu) < 0.32).
+MIN_NU_TWO_SIDED = 20
+
+
+def _factor(chi2: float, nu: int) -> float:
+    if nu <= 0:
+        return 1.0
+    f = chi2 / nu
+    return f if nu >= MIN_NU_TWO_SIDED else max(1.0, f)
 
 
 @dataclass(frozen=True)
 class EdgeScale:
     """The check's ``chi2`` and degrees of freedom ``nu`` for the centres and
-    the normals, and the variance scale each asks for (>= 1)."""
+    the normals, and the variance scale each asks for (module docstring)."""
 
     center_chi2: float
     center_nu: int
@@ -53,11 +68,11 @@ class EdgeScale:
 
     @property
     def center(self) -> float:
-        return max(1.0, self.center_chi2 / self.center_nu) if self.center_nu > 0 else 1.0
+        return _factor(self.center_chi2, self.center_nu)
 
     @property
     def normal(self) -> float:
-        return max(1.0, self.normal_chi2 / self.normal_nu) if self.normal_nu > 0 else 1.0
+        return _factor(self.normal_chi2, self.normal_nu)
 
     def to_dict(self) -> dict:
         return {"center_chi2": self.center_chi2, "center_nu": self.center_nu, "center_scale": self.center,
@@ -119,4 +134,4 @@ def edge_scale(layout_mm: np.ndarray, values: np.ndarray, edge_covs: np.ndarray)
     return EdgeScale(cc, cn, nc, nn)
 
 
-__all__ = ["EdgeScale", "NO_SCALE", "MIN_HOLES", "edge_scale", "normal_chi2", "center_chi2"]
+__all__ = ["EdgeScale", "NO_SCALE", "MIN_HOLES", "MIN_NU_TWO_SIDED", "edge_scale", "normal_chi2", "center_chi2"]

@@ -84,10 +84,11 @@ def draw_overlay(image: np.ndarray, result: MeasureResult, target) -> np.ndarray
         colour = RED if h.rejected else ORANGE if h.branch is not None else GREEN
         front = estimate.Circle(h.center_mm, h.normal, r)
         pts = rim_points(front, K, dist)
-        _poly(canvas, pts, zoom, colour, 1)
+        width = 2 if zoom >= 2 else 1
+        _poly(canvas, pts, zoom, colour, width)
         if t > 0:
             back = estimate.Circle(h.center_mm - t * h.normal, h.normal, r)
-            _poly(canvas, rim_points(back, K, dist), zoom, RED if h.rejected else CYAN, 1)
+            _poly(canvas, rim_points(back, K, dist), zoom, RED if h.rejected else CYAN, width)
         label = _id_text(h.id) + (f" X {_short(h.rejected)}" if h.rejected else "") + \
             (" (2 branches)" if h.branch is not None else "")
         _text(canvas, label, (pts[:, 0].min(), pts[:, 1].min() - 2), zoom, RED if h.rejected else WHITE)
@@ -96,7 +97,7 @@ def draw_overlay(image: np.ndarray, result: MeasureResult, target) -> np.ndarray
         c = (int(round((u + 0.5) * zoom)), int(round((v + 0.5) * zoom)))
         cv2.drawMarker(canvas, c, RED, cv2.MARKER_TILTED_CROSS, 4 * zoom + 8, 2, cv2.LINE_AA)
         name = "" if b.id is None else _id_text(b.id) + " "
-        _text(canvas, f"{name}X {_short(b.reason)}", (u + 4, v - 4), zoom, RED)
+        _text(canvas, f"{name}{_short(b.reason)}", (u + 6, v + 10 / zoom), zoom, RED)
     legend = "green: fitted front rim" + (", cyan: back rim" if t > 0 else "") + \
         ", orange: branch not chosen, red X: left out (reason)"
     h_px = canvas.shape[0]

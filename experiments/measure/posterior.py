@@ -42,11 +42,12 @@ def _mode_dict(mode, shared_cov: np.ndarray) -> dict:
 
 
 def hole_posterior(hole: HolePose, points: HolePoints, K: np.ndarray, dist: np.ndarray, shared_cov: np.ndarray,
-                   prior_normal=None, prior_sd_deg: float | None = None, seed: int | None = 0) -> HolePose:
+                   prior_normal=None, prior_sd_deg: float | None = None, seed: int | None = 0,
+                   options: dict | None = None) -> HolePose:
     """``hole`` with its ``posterior`` entry: the mode nearest the reported
     normal (with both modes' weights), its summary and 95 % intervals, and
     its covariance with the first-order shared terms ``shared_cov`` (6, 6)
-    added; or why it was not run."""
+    added; or why it was not run. ``options`` go to :func:`uncertainty.posterior`."""
     if points.thickness_mm > 0:
         return replace(hole, posterior={"run": False, "why": "a thick plate's back rim is not in the "
                                                               "posterior's single-ellipse model"})
@@ -55,7 +56,7 @@ def hole_posterior(hole: HolePose, points: HolePoints, K: np.ndarray, dist: np.n
         post = uncertainty.posterior(und, K, radius=points.radius_mm, sigma=points.sigma_px,
                                      reference_normal=None if prior_normal is None else np.asarray(prior_normal,
                                                                                                    float),
-                                     reference_sd_deg=prior_sd_deg, seed=seed)
+                                     reference_sd_deg=prior_sd_deg, seed=seed, **(options or {}))
     except uncertainty.UncertaintyError as exc:
         return replace(hole, posterior={"run": False, "why": f"{type(exc).__name__}: {exc}"})
     mode = post.nearest(hole.normal)
