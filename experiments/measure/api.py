@@ -20,7 +20,6 @@ edge points (:mod:`.posterior`).
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Sequence
 
 import cv2
