@@ -29,6 +29,7 @@ from .chain import (
     Detections,
     GridIdentification,
     GridOrientation,
+    LayoutIdentification,
     MeasureFailure,
     Measurement,
     Measurements,
@@ -38,10 +39,13 @@ from .chain import (
     detect_holes,
     distorted_rims,
     identify_grid,
+    identify_layout,
     image_edge_options,
+    joint_pose_covariance,
     measure,
     plate_normal,
     rim_images,
+    screen_holes,
     support_radius_px,
 )
 from .edges import (
@@ -79,14 +83,17 @@ from .fit import (
     kcr_rms,
 )
 from .forward import (
+    TARGET_KINDS,
     Camera,
     CameraModel,
     Circle,
+    CircleTarget,
     Conic,
     Ellipse,
     PlateModel,
     Sphere,
     Target,
+    TargetCircle,
     distort_normalized,
     distort_pixels,
     distortion_jacobian,
@@ -99,6 +106,7 @@ from .forward import (
     project_sphere,
     projected_center,
     radial_monotonic_limit,
+    read_target,
     undistort_normalized,
     undistort_pixels,
 )
@@ -140,6 +148,7 @@ __all__ = [
     "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError",
     # forward model: conics, circles, projection, distortion, camera, target
     "Conic", "Ellipse", "Circle", "Sphere", "plane_basis", "Camera", "CameraModel", "Target", "PlateModel",
+    "CircleTarget", "TargetCircle", "TARGET_KINDS", "read_target",
     "project_circle", "project_circles", "project_points", "project_sphere", "projected_center",
     "distort_normalized", "distort_pixels", "distortion_jacobian", "normalized_to_pixels", "pixels_to_normalized",
     "radial_monotonic_limit", "undistort_normalized", "undistort_pixels",
@@ -158,6 +167,7 @@ __all__ = [
     "RimSplit", "split_rims", "TwoRimFit", "fit_two_rim_pose", "common_mode_covariance",
     # measuring chain
     "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "GridOrientation", "identify_grid",
+    "LayoutIdentification", "identify_layout", "screen_holes", "joint_pose_covariance",
     "Measurement", "Measurements", "MeasureFailure", "PlateNormal", "measure", "plate_normal", "distorted_rims",
     "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
 ]

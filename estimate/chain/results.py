@@ -14,7 +14,7 @@ from ..edges.points import EdgePoints
 from ..fit.ellipse import EllipseFit
 from ..forward.geometry import Circle
 from ..thick.pose import TwoRimFit
-from .detect import Blob
+from .detect import Blob, Detections
 from .grid import GridIdentification
 
 
@@ -22,7 +22,8 @@ from .grid import GridIdentification
 class Measurement:
     """One hole through the chain.
 
-    ``hole`` (row, col) on the plate (-1, -1 where unidentified); ``blob``;
+    ``hole`` (row, col) on the plate (-1, -1 where unidentified), or a
+    circles target's circle id; ``blob``;
     ``edges`` as detected (distorted pixels); ``edges_undistorted`` (N, 2)
     pinhole pixels; ``used`` (N,) bool, the points the pose fit used;
     ``fit`` the single ellipse through them; ``candidates`` both closed-form
@@ -40,7 +41,7 @@ class Measurement:
     inspection; :func:`plate_normal` leaves it out), None otherwise.
     """
 
-    hole: tuple[int, int]
+    hole: tuple[int, int] | int | str
     blob: Blob
     edges: EdgePoints
     edges_undistorted: np.ndarray
@@ -79,15 +80,18 @@ class Measurements(list):
     :class:`Measurement`, sorted by hole (row, col)), with ``failures``: a
     :class:`MeasureFailure` for every detected blob the chain could not
     measure (and for every hole whose covariance could not be computed);
-    and ``identification``, the grid identification the hole ids came from
-    (:class:`estimate.GridIdentification`: its ``orientation`` says how the
-    plate frame was laid on the image and what decided it), None where the
-    holes were too few to identify."""
+    ``detections``, the image's :class:`estimate.Detections` (the blobs
+    detection left out are its ``rejected``, each with its reason), None
+    where not given; and ``identification``, the grid identification the hole
+    ids came from (:class:`estimate.GridIdentification`: its ``orientation``
+    says how the plate frame was laid on the image and what decided it), None
+    where the holes were too few to identify or the target is not a grid."""
 
     def __init__(self, measurements: Iterable[Measurement] = (), failures: Iterable[MeasureFailure] = (),
-                 identification: GridIdentification | None = None):
+                 detections: "Detections | None" = None, identification: GridIdentification | None = None):
         super().__init__(measurements)
         self.failures: list[MeasureFailure] = list(failures)
+        self.detections = detections
         self.identification = identification
 
     def __repr__(self) -> str:
