@@ -13,7 +13,7 @@ subpackage                concept                                       paper
 :mod:`estimate.edges`     subpixel edges (moment, gradient detectors)   V-B-1
 :mod:`estimate.fit`       ellipse fits, orthogonal distance, KCR bound  V-B-1
 :mod:`estimate.thick`     a thick plate's two-rim aperture and pose     (V-B-2)
-:mod:`estimate.chain`     detection, grid, the measuring chain          V-B-1
+:mod:`estimate.chain`     detection, grid, the measuring chain; balls   V-B-1, IV
 ========================  ============================================  ==============
 
 Errors: :mod:`estimate.errors` (every one an :class:`EstimateError`); input
@@ -24,7 +24,25 @@ from here.
 """
 
 from .chain import (
+    CAMERA_PARAMETERS,
     RIM_PASSES,
+    SPHERE_DETECTORS,
+    SphereFit,
+    SphereMeasurement,
+    SphereMeasurements,
+    SphereTarget,
+    TwoViewFit,
+    TwoViewMeasurement,
+    TwoViewMeasurements,
+    acceptable_root,
+    camera_covariance,
+    fit_sphere_outline,
+    image_polarity,
+    implicit_camera_jacobian,
+    measure_spheres,
+    measure_two_views,
+    fit_two_views,
+    sphere_edges,
     Blob,
     Detections,
     GridIdentification,
@@ -46,15 +64,19 @@ from .chain import (
 from .edges import (
     EdgePoints,
     GradientOptions,
+    LimbOptions,
     MomentOptions,
     RimPair,
     detector_options,
     estimate_blur_px,
     gradient_edges,
+    limb_edges,
+    limb_options,
     moment_edges,
     subpixel_edges,
 )
 from .errors import (
+    AmbiguousSolutionError,
     DegenerateConicError,
     EstimateError,
     FeatureNotFoundError,
@@ -135,7 +157,7 @@ from .thick import (
 
 __all__ = [
     # errors
-    "EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError",
+    "EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError", "AmbiguousSolutionError",
     "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError",
     # forward model: conics, circles, projection, distortion, camera, target
     "Conic", "Ellipse", "Circle", "Sphere", "plane_basis", "Camera", "CameraModel", "Target", "PlateModel",
@@ -148,7 +170,7 @@ __all__ = [
     "sphere_center", "sphere_centers", "CoplanarSelection", "select_coplanar",
     # edges
     "EdgePoints", "RimPair", "MomentOptions", "GradientOptions", "detector_options", "subpixel_edges",
-    "moment_edges", "gradient_edges", "estimate_blur_px",
+    "moment_edges", "gradient_edges", "estimate_blur_px", "LimbOptions", "limb_edges", "limb_options",
     # ellipse fits
     "EllipseFit", "fit_ellipse", "fit_algebraic", "ellipse_distance", "foot_points_local",
     "ellipse_residuals_and_jacobian", "conic_vector", "kanatani_error", "kcr_bound", "kcr_centre_bound", "kcr_rms",
@@ -159,4 +181,11 @@ __all__ = [
     "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "identify_grid",
     "Measurement", "Measurements", "MeasureFailure", "PlateNormal", "measure", "plate_normal", "distorted_rims",
     "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
+    # balls (Section IV on images), the camera's share of a measurement's uncertainty
+    "SphereTarget", "SphereMeasurement", "SphereMeasurements", "measure_spheres", "sphere_edges", "image_polarity",
+    "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "CAMERA_PARAMETERS", "camera_covariance",
+    "implicit_camera_jacobian",
+    # holes of unknown radius from two frames along the optical axis (III-B-2 on images)
+    "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "TwoViewFit",
+    "fit_two_views",
 ]

@@ -27,6 +27,12 @@ class NoAcceptableSolutionError(EstimateError):
     paper's physical constraints (e.g. two views that no radius explains)."""
 
 
+class AmbiguousSolutionError(EstimateError):
+    """More than one solution satisfies the paper's physical constraints
+    within the noise (two views whose two branches both explain them, with
+    different radii): no silent pick."""
+
+
 class InsufficientDataError(EstimateError):
     """Too few, collinear, duplicated or too-short-arc points to fit a model."""
 
@@ -44,4 +50,4 @@ class FitDidNotConvergeError(EstimateError):
 
 
 __all__ = ["EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError",
-           "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError"]
+           "AmbiguousSolutionError", "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError"]
