@@ -36,6 +36,7 @@ from .chain import (
     TwoViewMeasurements,
     acceptable_root,
     camera_covariance,
+    decide_roots,
     fit_sphere_outline,
     image_polarity,
     implicit_camera_jacobian,
@@ -186,6 +187,6 @@ __all__ = [
     "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "CAMERA_PARAMETERS", "camera_covariance",
     "implicit_camera_jacobian",
     # holes of unknown radius from two frames along the optical axis (III-B-2 on images)
-    "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "TwoViewFit",
+    "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "decide_roots", "TwoViewFit",
     "fit_two_views",
 ]

@@ -41,6 +41,7 @@ from .two_view import (
     TwoViewMeasurement,
     TwoViewMeasurements,
     acceptable_root,
+    decide_roots,
     frame_holes,
     measure_two_views,
 )
@@ -58,7 +59,7 @@ __all__ = [
     "edge_noise", "image_polarity", "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "noise_whitening",
     "outline_distances", "sphere_outline_conic",
     # holes of unknown radius from two frames along the optical axis (Section III-B-2 on images)
-    "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "RootDecision",
+    "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "decide_roots", "RootDecision",
     "RootCandidate", "FrameHole", "frame_holes", "TwoViewFit", "fit_two_views", "AMBIGUITY_FLAGS",
     # a measurement's sensitivity to the camera
     "CAMERA_PARAMETERS", "camera_covariance", "implicit_camera_jacobian", "perturbed_camera",

@@ -291,6 +291,8 @@ def measure_spheres(
     """
     camera = Camera.from_spec(camera)
     targets = _targets(spheres)
+    if detector not in SPHERE_DETECTORS:
+        raise InvalidInputError(f"detector must be one of {SPHERE_DETECTORS}, got {detector!r}")
     polarity = image_polarity(image) if polarity is None else polarity
     if detector == "limb":
         edge_options = limb_options(edge_options)

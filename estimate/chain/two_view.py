@@ -62,6 +62,7 @@ from ..forward.camera import Camera
 from ..forward.conic import Conic
 from ..forward.geometry import Circle
 from ..forward.target import Target
+from ..solver.coplanar import select_coplanar
 from ..solver.position import circle_poses
 from ..validate import nonnegative_scalar
 from .camera_sensitivity import CAMERA_PARAMETERS, camera_covariance, implicit_camera_jacobian
@@ -164,6 +165,37 @@ def _finite_cov(fit: EllipseFit) -> np.ndarray:
     return np.where(np.isfinite(C), C, 0.0)
 
 
+def decide_roots(candidates: Sequence[RootCandidate]) -> list[RootCandidate]:
+    """The acceptable candidates, in the order of their normals' agreement
+    (the rule of the module docstring).
+
+    Raises
+    ------
+    NoAcceptableSolutionError
+        None is acceptable (the message names the roots examined).
+    AmbiguousSolutionError
+        Two are, with radii that differ by more than
+        :data:`ROOT_AGREEMENT_SIGMAS` of their noise.
+    """
+    ok = [c for c in candidates if c.acceptable]
+    if not ok:
+        agreeing = [c for c in candidates if c.normal_chi2 <= NORMAL_CHI2]
+        what = "no pair of the frames' normals agrees" if not agreeing else "no root of eq. 48 is acceptable"
+        detail = "; ".join(f"branches {c.branches}: r = {c.radius_mm:.4g} mm ({c.reason})"
+                           for c in (agreeing or candidates) if c.s1 == c.s2)
+        raise NoAcceptableSolutionError(f"{what}: {detail}")
+    ok = sorted(ok, key=lambda c: c.normal_chi2)
+    for other in ok[1:]:
+        ra, rb = ok[0].radius_mm, other.radius_mm
+        sda, sdb = ra / ok[0].significance, rb / other.significance
+        if abs(ra - rb) > ROOT_AGREEMENT_SIGMAS * np.hypot(sda, sdb):
+            raise AmbiguousSolutionError(
+                f"both roots are acceptable: r = {ra:.4g} mm (branches {ok[0].branches}) and r = {rb:.4g} mm "
+                f"(branches {other.branches}) differ by {abs(ra - rb) / np.hypot(sda, sdb):.1f} sd; both pairs of "
+                f"normals agree within the noise (chi2 {ok[0].normal_chi2:.2f}, {other.normal_chi2:.2f})")
+    return ok
+
+
 def acceptable_root(fit1: EllipseFit, fit2: EllipseFit, K, h_mm: float) -> RootDecision:
     """The paper's acceptable root of eq. 48 from two frames' ellipse fits,
     with the noise-aware rule of the module docstring.
@@ -219,22 +251,7 @@ def acceptable_root(fit1: EllipseFit, fit2: EllipseFit, K, h_mm: float) -> RootD
                         why = ""
                     cands.append(RootCandidate((i, j), float(np.rad2deg(angle)), float(chi2), t1, t2, float(r),
                                                float(signif), why == "", why))
-    ok = [c for c in cands if c.acceptable]
-    if not ok:
-        agreeing = [c for c in cands if c.normal_chi2 <= NORMAL_CHI2]
-        what = "no pair of the frames' normals agrees" if not agreeing else "no root of eq. 48 is acceptable"
-        detail = "; ".join(f"branches {c.branches}: r = {c.radius_mm:.4g} mm ({c.reason})"
-                           for c in (agreeing or cands) if c.s1 == c.s2)
-        raise NoAcceptableSolutionError(f"{what}: {detail}")
-    if len(ok) > 1:
-        ra, rb = ok[0].radius_mm, ok[1].radius_mm
-        sda, sdb = ra / ok[0].significance, rb / ok[1].significance
-        if abs(ra - rb) > ROOT_AGREEMENT_SIGMAS * np.hypot(sda, sdb):
-            raise AmbiguousSolutionError(
-                f"both roots are acceptable: r = {ra:.4g} mm (branches {ok[0].branches}) and r = {rb:.4g} mm "
-                f"(branches {ok[1].branches}); both pairs of normals agree within the noise "
-                f"(chi2 {ok[0].normal_chi2:.2f}, {ok[1].normal_chi2:.2f})")
-    ok = sorted(ok, key=lambda c: c.normal_chi2)
+    ok = decide_roots(cands)
     circles = []
     for c in ok:
         i, j = c.branches
@@ -484,15 +501,16 @@ def measure_two_views(
 
 def _plate_branches(roots: dict) -> dict:
     """Holes whose two branches both explain the frames (``"branches_agree"``)
-    take the branch nearest the plate's common normal: the median normal of
-    the holes with one acceptable root (all of a plate's holes share it)."""
-    sure = [r.circle.normal for r in roots.values() if len(r.alternatives) == 1]
-    if not sure:
+    take the branch that shares the plate's common normal: the coplanar
+    choice of the paper's Section V-B (:func:`estimate.select_coplanar`) over
+    every hole's acceptable circles (a hole with one keeps it)."""
+    if len(roots) < 2 or all(len(r.alternatives) == 1 for r in roots.values()):
         return roots
-    n = np.median(np.array(sure), axis=0)
-    n /= np.linalg.norm(n)
-    return {hid: (r.choose(n, "the plate's common normal (the holes with one acceptable root)")
-                  if len(r.alternatives) > 1 else r) for hid, r in roots.items()}
+    ids = list(roots)
+    pairs = [tuple(roots[h].alternatives[:2]) * (2 if len(roots[h].alternatives) == 1 else 1) for h in ids]
+    sel = select_coplanar([p[:2] for p in pairs])
+    return {hid: (r.choose(sel.common_normal, "the plate's common normal (coplanar choice over its holes)")
+                  if len(r.alternatives) > 1 else r) for hid, r in zip(ids, (roots[h] for h in ids))}
 
 
 def _measure_hole(hid, images, frames, root, camera, plate, h, sigma_h, detector, options, refine, rim_passes,
@@ -522,5 +540,5 @@ def _measure_hole(hid, images, frames, root, camera, plate, h, sigma_h, detector
                               np.outer(dh, dh) * sigma_h**2, sigma_h, jac)
 
 
-__all__ = ["AMBIGUITY_FLAGS", "RootCandidate", "RootDecision", "acceptable_root", "FrameHole", "frame_holes", "TwoViewMeasurement",
+__all__ = ["AMBIGUITY_FLAGS", "RootCandidate", "RootDecision", "acceptable_root", "decide_roots", "FrameHole", "frame_holes", "TwoViewMeasurement",
            "TwoViewMeasurements", "measure_two_views", "NORMAL_CHI2", "ROOT_AGREEMENT_SIGMAS", "WEAK_ROOT_SIGMAS"]
