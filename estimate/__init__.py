@@ -37,7 +37,10 @@ from .chain import (
     acceptable_root,
     camera_covariance,
     decide_roots,
+    edge_noise,
     fit_sphere_outline,
+    noise_whitening,
+    outline_distances,
     image_polarity,
     implicit_camera_jacobian,
     measure_spheres,
@@ -188,5 +191,5 @@ __all__ = [
     "implicit_camera_jacobian",
     # holes of unknown radius from two frames along the optical axis (III-B-2 on images)
     "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "decide_roots", "TwoViewFit",
-    "fit_two_views",
+    "fit_two_views", "edge_noise", "noise_whitening", "outline_distances",
 ]

@@ -27,7 +27,8 @@ def _fail(exc: Exception) -> None:
 def paper_command(out: Path = typer.Option(Path("out/paper"), "--out", help="output folder"),
           job: Optional[List[str]] = typer.Option(None, "--job", help="run only these jobs (default: all)")) -> None:
     """Regenerate the paper's results (what `make paper` runs): Section V-A (the simulated
-    experiments) and Section V-B (the rendered plate: calibration, Tables I and II, figures)."""
+    experiments), Section V-B (the rendered plate: calibration, Tables I and II, figures) and, after it,
+    balls and two views on rendered images (job rendered_beyond)."""
     from .paper import run_paper  # lazy: keeps `circlepose --help` fast (solver, calib, Mitsuba)
 
     try:

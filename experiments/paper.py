@@ -5,7 +5,9 @@ returns a :class:`JobResult`; :func:`run_paper` then writes
 ``report.md`` linking every file, with each job's set-up and the software
 versions, and ``config.json`` / ``versions.json`` beside them. The jobs
 (:data:`JOBS`): Section V-A (:mod:`experiments.section_va`) and Section V-B
-(:mod:`experiments.section_vb`: rendered plate, calibration, Tables I and II).
+(:mod:`experiments.section_vb`: rendered plate, calibration, Tables I and II),
+and after it the rendered balls and two views beyond the paper's numerical
+examples (:mod:`experiments.beyond`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 import time
 from typing import Callable
 
+from .beyond import BeyondConfig, run_beyond, scaled_camera, summary_markdown as beyond_summary, write_beyond
 from .section_va import recompute_section_va, write_section_va
 from .section_vb import SectionVBConfig, SectionVBResult, run_section_vb, summary_markdown, write_section_vb
 from .versions import software_versions
@@ -85,8 +88,39 @@ def setup_section_vb(result: SectionVBResult) -> dict:
     }
 
 
+def rendered_beyond_job(out: Path, config: BeyondConfig | None = None) -> JobResult:
+    """After Section V-B, on rendered images beyond the paper's numerical
+    examples: balls from their outlines (IV) and holes of unknown radius from
+    two views along the optical axis (III-B-2), against truth and bound."""
+    cfg = config or BeyondConfig()
+    t0 = time.perf_counter()
+    result = run_beyond(out / "beyond", cfg)
+    files, data = write_beyond(result, out)
+    result.timings_s["total_s"] = time.perf_counter() - t0
+    data["timings_s"] = result.timings_s
+    summary, ok = beyond_summary(result, data)
+    c = scaled_camera(cfg)
+    cam = f"{c.width} x {c.height} px, fx = fy = {c.fx:g} px, distortion {tuple(c.distortion)}, pinhole"
+    setup = {
+        "balls": f"radii {list(cfg.sphere_radii_mm)} mm at {list(cfg.sphere_distances_mm)} mm, off-axis, "
+                 f"{' and '.join(cfg.lightings)} (render.sphere_scene), {cfg.sphere_trials} sensor draws each",
+        "two views": f"{cfg.plate_cols} x {cfg.plate_rows} holes of 25 mm, plates {list(cfg.thicknesses_mm)} mm, "
+                     f"tilt {cfg.tilt_deg:g} deg at {cfg.distance_mm:g} mm, the camera moved by h = "
+                     f"{[round(100 * f, 2) for f in cfg.h_fractions]} % of the distance along its axis, stage sd "
+                     f"{cfg.sigma_h_mm:g} mm",
+        "camera": cam, "sensor": f"EMVA 1288 preset {cfg.sensor}",
+        "render": f"Mitsuba 3, {cfg.spp} spp, radiance rendered once per geometry, sensor noise drawn per trial",
+        "chains": "estimate.measure_spheres (limb edges, 3-parameter outline fit); estimate.measure_two_views "
+                  "(gradient edges, the acceptable-root rule, the two-frame fit; both rims on a thick plate)",
+        "time": f"{result.timings_s['total_s']:.1f} s",
+    }
+    return JobResult("On rendered images, beyond the paper's numerical examples: balls and two views", summary,
+                     setup, files, ok=ok)
+
+
 #: The jobs of ``circlepose paper``, in order.
-JOBS: list[tuple[str, Job]] = [("section_va", section_va_job), ("section_vb", section_vb_job)]
+JOBS: list[tuple[str, Job]] = [("section_va", section_va_job), ("section_vb", section_vb_job),
+                               ("rendered_beyond", rendered_beyond_job)]
 
 
 def run_paper(out: Path | str = "out/paper", jobs: list[str] | None = None) -> list[JobResult]:

@@ -57,7 +57,7 @@ __all__ = [
     # balls (Section IV on images)
     "SphereTarget", "SphereMeasurement", "SphereMeasurements", "measure_spheres", "measure_sphere", "sphere_edges",
     "edge_noise", "image_polarity", "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "noise_whitening",
-    "outline_distances", "sphere_outline_conic",
+    "outline_distances", "sphere_outline_conic", "edge_noise",
     # holes of unknown radius from two frames along the optical axis (Section III-B-2 on images)
     "measure_two_views", "TwoViewMeasurement", "TwoViewMeasurements", "acceptable_root", "decide_roots", "RootDecision",
     "RootCandidate", "FrameHole", "frame_holes", "TwoViewFit", "fit_two_views", "AMBIGUITY_FLAGS",

@@ -102,6 +102,8 @@ MIN_BLUR_PX = 0.0
 #: Iterations after the first that re-estimate the pixels' weights (then held,
 #: so that the iteration converges on one objective).
 WEIGHT_UPDATES = 3
+#: Iterations of a pass before the last (it only places the next pass's coarse ellipse).
+COARSE_ITERATIONS = 6
 #: Damping increases tried per Levenberg-Marquardt iteration.
 BACKTRACKS = 10
 #: The fit has converged when an iteration lowers the chi-square by less than this
@@ -527,11 +529,14 @@ def _gn_step(band, model, w, r, fit_var, ok, lam: float = 0.0):
     return step_s, step_d, D, C, S
 
 
-def _solve(band: _Band, opts: LimbOptions, terms, active: np.ndarray) -> _Solution:
+def _solve(band: _Band, opts: LimbOptions, terms, active: np.ndarray, var0: float = 0.25,
+           iterations: int | None = None, strict: bool = True) -> _Solution:
+    """The joint fit of one pass (module docstring), from the blur variance
+    ``var0``; ``strict`` raises when it has not converged in ``iterations``."""
     L = band.harm.shape[1] * (len(terms) + 1)
     fit_var = opts.blur_px is None
     var_min = MIN_BLUR_PX**2
-    var = 0.25 if fit_var else max(opts.blur_px, MIN_BLUR_PX) ** 2
+    var = var0 if fit_var else max(opts.blur_px, MIN_BLUR_PX) ** 2
     var_max = opts.band_px**2 / 9.0
     delta = np.zeros(band.n_bins)
     # the levels first, at the coarse boundary
@@ -540,7 +545,7 @@ def _solve(band: _Band, opts: LimbOptions, terms, active: np.ndarray) -> _Soluti
     coef = _solve_small(X0.T @ X0, X0.T @ band.y)
     w = np.ones(len(band.y))
     lam, moved = 1e-3, np.inf
-    for it in range(opts.iterations):
+    for it in range(iterations or opts.iterations):
         model = _evaluate(band, coef, delta, var, terms, with_var=fit_var, kernel=kernel)
         r = band.y - model.m
         if it <= WEIGHT_UPDATES:
@@ -573,7 +578,7 @@ def _solve(band: _Band, opts: LimbOptions, terms, active: np.ndarray) -> _Soluti
         if it > WEIGHT_UPDATES and (moved < 1e-6 or cost - new_cost <= CHI2_TOL + 1e-9 * cost):
             break
     else:
-        if cost - new_cost > NOT_CONVERGED_CHI2:
+        if strict and cost - new_cost > NOT_CONVERGED_CHI2:
             raise FitDidNotConvergeError(f"limb profile fit did not converge in {opts.iterations} iterations "
                                          f"(chi-square still falling by {cost - new_cost:.2g}, last step "
                                          f"{moved:.2g} px)")
@@ -633,23 +638,27 @@ def limb_edges(image, boundary, options: "LimbOptions | dict | None" = None, **k
     img = as_image(image)
     conic = coarse_conic(boundary)
     terms = INSIDE_TERMS[opts.shading]
-    pass_opts = opts
+    pass_opts, var0 = opts, 0.25
     for pass_ in range(opts.passes):
+        last = pass_ + 1 == opts.passes
         band = _band(img, conic, pass_opts)
         counts = np.bincount(band.bins, minlength=band.n_bins)
         active = counts >= MIN_BIN_PIXELS
-        sol = _solve(band, opts, terms, active)
+        # a pass before the last only places the next one's coarse ellipse: a few iterations do
+        iters = None if last else min(opts.iterations, COARSE_ITERATIONS)
+        sol = _solve(band, opts, terms, active, var0, iters, strict=last)
         rms = np.sqrt(np.bincount(band.bins, sol.weights * sol.residual**2, band.n_bins) / np.maximum(counts, 1))
         good = active & (sol.D > 0) & np.isfinite(sol.delta)
         good &= rms <= OUTLIER_RMS_RATIO * np.median(rms[good]) if np.any(good) else good
         if not np.all(good == active):
-            sol = _solve(band, opts, terms, good)
+            sol = _solve(band, opts, terms, good, var0, iters, strict=last)
         xy, normals = _bin_points(conic, band, sol.delta, good)
         if pass_ + 1 < opts.passes:
             conic = fit_coarse_ellipse(xy)
             # the band must hold the blurred transition: 3 sds (a disc's radius) and 2 px on either side
             reach = kernel_scale(sol.var, opts.kernel) * (3.0 if opts.kernel == "gaussian" else 1.0) + 2.0
             pass_opts = dataclasses.replace(opts, band_px=max(opts.band_px, reach))
+            var0 = sol.var
     Dinv = 1.0 / sol.D[good]
     try:
         Sinv = np.linalg.inv(sol.S)
