@@ -27,7 +27,7 @@ uncertainties by component: edge, calibration, total). Frames and units:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np

@@ -3,47 +3,51 @@
 A sphere's outline is not a step between two flat grey levels. Just inside
 it the ball's surface turns away from the camera, and its radiance there
 depends on how much of the light it faces: a ball silhouetted against a back
-light is lit at grazing incidence by that light right at its limb and darkens
-inwards; a diffuse ball lit from the camera's side is darkest at its limb and
-brightens inwards. With the tilt ``theta`` of the surface normal towards the
-camera, ``sin(theta) ~ sqrt(2 y / R)`` at a distance ``y`` inside the outline
-of image radius ``R``, and a diffuse surface's radiance is a smooth function
-of its normal, so across the outline the radiance is
+light is lit at grazing incidence by that light along its limb and darkens
+inwards; a diffuse ball lit from all round is darkest at its limb, where it
+faces the black field behind it, and brightens inwards. A diffuse surface's
+radiance is a smooth function of its normal; along the outline's normal the
+normal's tilt towards the camera is ``u = sin(theta) = sqrt(2 q - q^2)`` at
+a depth ``y = q R`` inside an outline of local radius ``R`` (the sphere's
+orthographic profile), so across the outline
 
-    P(x) = B                                           outside (x > 0)
-    P(x) = S0 + S1 y^(1/2) + S2 y + S3 y^(3/2),  y = -x  inside (x < 0),
+    P(x) = B                          outside (x > 0)
+    P(x) = S0 + S1 u + S2 u^2         inside (x < 0, y = -x),
 
 ``x`` the signed distance (px, > 0 outside) to the outline. On the
-project's renders (Mitsuba, a ball silhouetted or lit by a uniform field)
-the step detectors miss the outline by -0.03 px (gradient, silhouette) to
--0.28 px (moment, lit ball): the shading beside the step moves their
-gradient maximum or their area balance inwards, which moves a ball at
-500 mm back by 0.4-3.8 mm (``bench/bench_sphere.py`` prints the
-comparison). This detector fits the profile instead.
+project's renders (Mitsuba, ``render.sphere_scene``) the step detectors of
+:func:`estimate.subpixel_edges` read this outline up to 0.3 px inside (the
+shading beside the step moves their gradient maximum or their area balance),
+which moves a ball at 500 mm back by up to 4 mm; this detector is within a
+few thousandths of a pixel of it (``bench/bench_sphere.py``).
 
-Image model. The sensor integrates ``P`` over each pixel (a unit box) after
-an optical blur taken as Gaussian of sd ``sigma`` (fitted; 0 for a pinhole
-render, where the image is the exact area mean). Across a locally straight
-outline whose normal makes the angle ``phi`` with the u axis, the box
-projects onto the normal as the sum of two uniform variables of widths
-``|cos phi|`` and ``|sin phi|``; the box-integrated profile is then the
-second difference of the second antiderivative of ``P`` (closed form for the
-terms above) and the blur is a Gauss-Hermite average over it. The
-outline's curvature ``kappa`` (of the coarse boundary) moves the blurred
-level sets inwards by ``kappa (sigma^2 + 1/12) / 2`` (the kernel's
-tangential variance, the box's 1/12 included), which the model includes.
+Image model. The sensor integrates ``P`` over each pixel (a unit box)
+after an optical blur (fitted): Gaussian, or a uniform disc (a thin lens's
+defocus, the renderer's), of variance ``var`` along any direction (0 for a
+pinhole render, whose pixels are exact area means). Across a locally
+straight outline whose normal makes the angle ``phi`` with the u axis, the
+box projects onto the normal as the sum of two uniform variables of widths
+``|cos phi|`` and ``|sin phi|``: the box-integrated profile is the second
+difference of the second antiderivative of each term (closed forms), the
+step's blur is exact too (the kernel CDF's second antiderivative), and the
+shading terms' blur is a quadrature average (Gauss-Hermite for the
+Gaussian, Gauss-Chebyshev for the disc). The outline's curvature ``kappa``
+moves the blurred level sets inwards by ``kappa (var + 1/12) / 2`` (the
+kernel's tangential variance, the box's 1/12 included).
 
-Fit. The pixels within ``band_px`` of a coarse boundary (an ellipse: the
-blob's moment ellipse, then an ellipse through the previous pass's points)
-are split into bins of ``bin_px`` of arc; each bin has its own offset
-``delta_k`` of the outline along the coarse normal (one edge point per bin),
-while the levels ``B, S0..S3`` vary slowly around the outline (Fourier
-series of order ``harmonics`` in the polar angle) and the blur is shared.
-Gauss-Newton on all of them at once (the levels enter linearly), the bins'
-block diagonal eliminated by its Schur complement; the pixels are weighted
-by the inverse of their residual variance pooled by distance to the outline
-(a path tracer's coverage noise on the outline's pixels and its shading
-noise inside differ from the sensor's noise outside).
+Fit. The pixels within ``band_px`` of a coarse boundary (the blob's moment
+ellipse, then an ellipse through the previous pass's points; the band
+widens with the fitted blur) are split into bins of ``bin_px`` of arc; each
+bin has its own offset ``delta_k`` of the outline along the coarse normal
+(one edge point per bin), while the levels ``B, S0, S1, S2`` vary slowly
+around the outline (Fourier series of order ``harmonics`` in the polar
+angle) and the blur is shared. Levenberg-Marquardt on all of them at once
+(the levels enter linearly), the bins' block diagonal eliminated by its
+Schur complement; the pixels are weighted by the inverse of their residual
+variance pooled by distance to the outline, each residual corrected for
+its pixel's leverage on its bin (a path tracer's coverage noise on the
+outline's pixels and its shading noise inside differ from the sensor's
+noise outside).
 
 Noise. Each point's sd is its bin's offset's, ``1 / sqrt(D_k)`` with ``D_k``
 the weighted information of the bin's pixels; the pixels of different bins
@@ -53,6 +57,8 @@ moves all points together: ``Cov(delta) = D^-1 + G G^T`` with
 ``G = -D^-1 C^T L`` (``C`` the bins' coupling to the shared parameters,
 ``L L^T`` the inverse of the Schur complement), returned as
 :attr:`EdgePoints.common_gain_px` with unit :attr:`EdgePoints.common_sigma`.
+On renders with sensor noise the points scatter 0.93-1.08 times their sd
+(16 and 64 spp).
 
 Pixels follow ``docs/conventions.md``: ``(u, v) = (column, row)``, integer
 coordinates at pixel centres.
@@ -94,10 +100,9 @@ MIN_BINS = 24
 MIN_BIN_ARC_PX = 1.5
 #: Fewest pixels a bin must hold.
 MIN_BIN_PIXELS = 4
-#: Smallest blur sd (px) of the model: below it the box-integrated profile has
-#: kinks where the outline crosses a pixel's corner, on which Gauss-Newton
-#: oscillates; 0.15 px moves the curvature term by kappa * 0.011 px (4e-4 px on
-#: a 26 px outline) and a straight edge not at all (the kernel is symmetric).
+#: Smallest blur sd (px) of the model: 0, a pinhole render's exact area means
+#: (a floor of 0.15 px, tried to keep Gauss-Newton off the box profile's kinks,
+#: left residuals of 3 % of the step beside the outline and moved it 0.01-0.03 px).
 MIN_BLUR_PX = 0.0
 #: Iterations after the first that re-estimate the pixels' weights (then held,
 #: so that the iteration converges on one objective).
@@ -116,7 +121,6 @@ NOT_CONVERGED_CHI2 = 1.0
 #: take all the weight).
 VARIANCE_FLOOR = 0.05
 
-_DEBUG = False
 _GH_Z, _GH_W = np.polynomial.hermite.hermgauss(HERMITE_NODES)
 _GH_W = _GH_W / np.sqrt(np.pi)
 _GH_Z = _GH_Z * np.sqrt(2.0)
@@ -133,12 +137,12 @@ class LimbOptions:
         it at least 3 blur sds + 2.
     inside_fraction : float
         The band reaches at most this fraction of the coarse boundary's minor
-        semi-axis inside (the shading's power series is a limb expansion).
+        semi-axis inside (the shading model is the limb's).
     bin_px : float
         Arc length (px) per edge point.
     shading : {"limb", "flat"}
-        Inside profile: the limb's terms ``1, y^1/2, y, y^3/2``, or a flat
-        level (a step edge).
+        Inside profile: the limb's ``S0 + S1 u + S2 u^2``, or a flat level
+        (a step edge).
     harmonics : int
         Order of the Fourier series of the levels around the outline.
     blur_px : float or None
@@ -571,8 +575,6 @@ def _solve(band: _Band, opts: LimbOptions, terms, active: np.ndarray, var0: floa
         moved = float(np.max(np.abs(new_delta - delta), initial=0.0))
         coef, delta, var = new_coef, new_delta, new_var
         lam = max(lam / 3.0, 1e-6)
-        if _DEBUG:
-            print(it, moved, var, free_var, cost, lam)
         # the weights are inverse variances, so the cost is a chi-square: a drop below
         # CHI2_TOL leaves every parameter within a few hundredths of its sd of the minimum
         if it > WEIGHT_UPDATES and (moved < 1e-6 or cost - new_cost <= CHI2_TOL + 1e-9 * cost):

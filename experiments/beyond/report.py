@@ -120,7 +120,7 @@ def summary_markdown(result: BeyondResult, data: dict) -> tuple[str, bool]:
     thick = [r for r in tv if r["thickness_mm"] > 0]
     parts = [f"Balls: {len(sph)} geometries, centre RMS / CRB at most {worst:.2f}"]
     if paper:
-        parts.append(f"median centre error at r = 20 mm, 500 mm: "
+        parts.append("median centre error at r = 20 mm, 500 mm: "
                      + ", ".join(f"{r['median_error_mm']:.3f} mm ({r['lighting']})" for r in paper))
     parts.append(f"two views: {len(tv)} geometries, radius RMS / CRB at most {worst_tv:.2f}")
     if thick:
