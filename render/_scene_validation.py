@@ -127,7 +127,7 @@ def _validate_distortion_invertible(c: Any) -> None:
 
 
 def _validate_geometry(scene: Any) -> None:
-    plate, cam = scene.plate, scene.camera
+    plate = scene.plate
     centre_plate = scene.plate_to_camera.inverse().t  # camera centre in the plate frame
     x0, x1, y0, y1 = plate.extent_mm()
     over = x0 <= centre_plate[0] <= x1 and y0 <= centre_plate[1] <= y1

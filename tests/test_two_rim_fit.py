@@ -79,7 +79,7 @@ def test_thickness_sigma_matches_monte_carlo():
     rng = np.random.default_rng(11)
     circle = hole(30, 1.0, 250, 200)
     pts = visible_aperture(circle, THICKNESS_MM, K, n=200).points
-    t, sig, nerr = [], [], []
+    t, sig = [], []
     for _ in range(40):
         f = fit_two_rim_pose(pts + rng.normal(0, 0.05, pts.shape), K, RADIUS_MM, 5.0,
                              sigma_px=0.05, estimate_thickness=True, distance="sampson")

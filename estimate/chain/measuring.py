@@ -76,7 +76,6 @@ from ..errors import EstimateError, InsufficientDataError
 from ..fit.ellipse import fit_ellipse
 from ..forward.camera import Camera
 from ..forward.target import CircleTarget, read_target
-from ..solver.coplanar import select_coplanar
 from ..solver.position import circle_pose
 from ..thick.common_mode import common_mode_covariance
 from ..thick.pose import TwoRimFit, two_rim_fit_at

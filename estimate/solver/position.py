@@ -69,7 +69,7 @@ def circle_poses(conics, K, radius) -> CirclePoses:
     r = _radii(radius, len(cones))
     lam, T1 = canonical_form_of_ellipses(cones, conics)
     l, n, face_on = plane_coefficients(lam)
-    l1, l2, l3 = lam[:, 0], lam[:, 1], lam[:, 2]
+    l1, l3 = lam[:, 0], lam[:, 2]
     e1, e3 = T1[:, :, 0], T1[:, :, 2]
     k = r / np.sqrt(-l1 * l3)
     # branch +l (entry 0) and -l (entry 1): shared and branch-signed parts
