@@ -22,13 +22,21 @@ import pytest
 
 from .assertions import PoseDeviation, assert_pose_close, pose_deviation
 
-__all__ = ["assert_pose_close", "pose_deviation", "PoseDeviation", "render_frame", "rendered_plate",
-           "rendered_sphere"]
+__all__ = ["assert_pose_close", "pose_deviation", "PoseDeviation", "frame_cache_root", "render_frame",
+           "rendered_plate", "rendered_sphere"]
 
 
 def _cache_dir(config: pytest.Config) -> Path | None:
     cache = getattr(config, "cache", None)
     return cache.mkdir("circlepose") if cache is not None else None
+
+
+@pytest.fixture(scope="session")
+def frame_cache_root(pytestconfig: pytest.Config) -> Path | None:
+    """The folder of cached rendered frames for ``experiments.frame_cache.cached_render``'s
+    ``root``: pytest's cache folder, or None (the default cache) when pytest
+    runs without its cache provider."""
+    return _cache_dir(pytestconfig)
 
 
 @pytest.fixture(scope="session")

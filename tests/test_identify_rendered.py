@@ -54,10 +54,9 @@ def _x_axis_px(scene: render.Scene) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("view", VIEWS, ids=lambda v: f"T{v[0]:g}-{v[1]:g}deg-k1{v[4]}-{v[5]}")
-def test_steep_rendered_views_keep_every_hole_and_get_the_renderers_ids(view, pytestconfig):
+def test_steep_rendered_views_keep_every_hole_and_get_the_renderers_ids(view, frame_cache_root):
     scene = _scene(*view)
-    cache = getattr(pytestconfig, "cache", None)
-    frame = cached_render(scene, spp=16, seed=3, root=cache.mkdir("circlepose") if cache is not None else None)
+    frame = cached_render(scene, spp=16, seed=3, root=frame_cache_root)
     truth = frame.truth
     pts = np.concatenate([h.front_boundary_px for h in truth.holes])
     assert np.all((pts > 3) & (pts < [636, 476])), "the view must show every hole"

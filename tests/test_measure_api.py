@@ -23,10 +23,10 @@ from test_target_kinds import CIRCLES_TOML, _analytic_circles
 
 
 @pytest.fixture(scope="module")
-def small(pytestconfig):
+def small(frame_cache_root):
     """A 2 x 3 thin plate, 160 x 120 px (fx 1000 px), 20 degrees, 16 spp, an 8-bit sensor."""
     s = small_plate_scene(0.0, 20.0)
-    return s, cached_render(s, spp=16, seed=7, root=pytestconfig.cache.mkdir("circlepose"))
+    return s, cached_render(s, spp=16, seed=7, root=frame_cache_root)
 
 
 def _cal(s, scale=1.0) -> calib.Calibration:

@@ -61,15 +61,14 @@ def _scene(tilt, dist, turn, roll):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory, pytestconfig):
+def run(tmp_path_factory, frame_cache_root):
     """The two commands, run once: (folder, calibrate result, measure result, measured frame folder)."""
     d = tmp_path_factory.mktemp("cli")
-    root = pytestconfig.cache.mkdir("circlepose")
     (d / "plate.toml").write_text(PLATE_TOML)
     views = []
     for i, v in enumerate(VIEWS):
-        views.append(cached_render(_scene(*v), spp=16, seed=40 + i, root=root).save(d / f"view{i}") / "sensor_8bit.png")
-    frame_dir = cached_render(_scene(*MEASURED), spp=16, seed=50, root=root).save(d / "frame")
+        views.append(cached_render(_scene(*v), spp=16, seed=40 + i, root=frame_cache_root).save(d / f"view{i}") / "sensor_8bit.png")
+    frame_dir = cached_render(_scene(*MEASURED), spp=16, seed=50, root=frame_cache_root).save(d / "frame")
     runner = CliRunner()
     cal = runner.invoke(app, ["calibrate", *map(str, views), "--plate", str(d / "plate.toml"),
                               "--out", str(d / "calib.json")])

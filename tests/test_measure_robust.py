@@ -6,10 +6,13 @@ Frame: the paper's thin plate (5 x 6 holes of 25 mm at 37 mm pitch), the
 default 640 x 480 camera (fx = 1900 px, k1 = -0.12) at 864 mm and 30 degrees
 of tilt, 64 spp, the ccd_1990 sensor. On the clean frame every hole's normal
 is within 0.08 deg of the truth (measured); the wrong branch lies ~60 deg
-away. Hole (2, 3) is half covered by a dark occluder (its fit residual is
-then ~1.5 px against ~0.01 px), and the image is cropped left of column 80,
-which cuts hole (0, 0) (the camera's cx moves with the crop; hole (1, 0)
-keeps 4 px to the border).
+away. Hole (2, 3) is damaged in one of two ways: half covered by a dark
+occluder (its blob is 2 px RMS from any ellipse: detection's shape test
+leaves it out), or notched by a chord 25 px from its centre (1.4 px deep:
+its blob passes detection's 0.2 px shape test, its subpixel fit residual is
+~0.2 px against ~0.02 px: the plate's screen flags it). The image is also
+cropped left of column 80, which cuts hole (0, 0) (the camera's cx moves
+with the crop; hole (1, 0) keeps 4 px to the border).
 """
 
 from __future__ import annotations
@@ -33,17 +36,24 @@ def _angle_deg(a, b):
 
 
 @pytest.fixture(scope="module")
-def frame(pytestconfig):
+def frame(frame_cache_root):
     s = render.default_scene(tilt_deg=30, thickness_mm=0.0, distortion=(-0.12,))
-    return s, cached_render(s, spp=64, seed=3, root=pytestconfig.cache.mkdir("circlepose"))
+    return s, cached_render(s, spp=64, seed=3, root=frame_cache_root)
 
 
-def _damaged(s, f):
+def _covered(f, chord_px: float = 0.0):
+    """The frame's image with hole COVERED dark beyond a chord ``chord_px``
+    from its centre (0: half covered)."""
     img = f.image.copy()
     c = f.truth.hole(*COVERED).aperture_boundary_px.mean(0)
     vv, uu = np.mgrid[:img.shape[0], :img.shape[1]]
     dark = np.median(img[img < img.mean()])
-    img[((uu - c[0]) * 0.8 + (vv - c[1]) * 0.6 > 0) & (np.hypot(uu - c[0], vv - c[1]) < 40)] = dark
+    img[((uu - c[0]) * 0.8 + (vv - c[1]) * 0.6 > chord_px) & (np.hypot(uu - c[0], vv - c[1]) < 40)] = dark
+    return img
+
+
+def _damaged(s, f):
+    img = _covered(f)
     cam = s.camera.intrinsics
     cropped = estimate.Camera.from_fx_fy_cx_cy(cam.fx, cam.fy, cam.cx - CROP_U, cam.cy, dist_coeffs=cam.dist_coeffs,
                                                image_size=(img.shape[1] - CROP_U, img.shape[0]))
@@ -54,29 +64,28 @@ def test_one_bad_hole_changes_no_other_holes_branch(frame):
     s, f = frame
     img, cam = _damaged(s, f)
     res = measure_image(img, cam, s.plate)
-    flagged = [h for h in res.holes if h.rejected]
-    assert [h.id for h in flagged] == [COVERED] and "fit residual" in flagged[0].rejected
+    assert not [h.id for h in res.holes if h.rejected]
     for h in res.holes:
-        if h.id != COVERED:
-            assert h.branch is None and _angle_deg(h.normal, f.truth.hole(*h.id).front.normal) < 0.2, h.id
-    cut = [b for b in res.rejected_blobs if "border" in b.reason]
-    assert [b.id for b in cut] == [CUT]  # named by the other holes' map of the target
-    assert CUT not in [h.id for h in res.holes] and len(res.holes) == 29
-    assert res.plate is not None and COVERED not in res.plate.holes and len(res.plate.holes) == 28
+        assert h.branch is None and _angle_deg(h.normal, f.truth.hole(*h.id).front.normal) < 0.2, h.id
+    # both left out at detection, each named by the other holes' map of the target
+    cut = [b.id for b in res.rejected_blobs if "border" in b.reason]
+    covered = [b.id for b in res.rejected_blobs if "partly covered" in b.reason]
+    assert cut == [CUT] and covered == [COVERED]
+    assert {CUT, COVERED}.isdisjoint(h.id for h in res.holes) and len(res.holes) == 28
+    assert res.plate is not None and len(res.plate.holes) == 28
     assert _angle_deg(res.plate.normal, f.truth.hole(0, 0).front.normal) < 0.05
 
 
 def test_the_chain_flags_the_covered_hole_and_leaves_it_out_of_the_plate_normal(frame):
     s, f = frame
-    img, _ = _damaged(s, f)
-    full = f.image.copy()
-    full[:, CROP_U:] = img  # covered, not cropped
-    ms = estimate.measure(full, s.camera.intrinsics, s.plate)
-    assert [m.hole for m in ms if m.rejected] == [COVERED] and estimate.plate_normal(ms).n_holes == 29
+    notched = _covered(f, chord_px=25.0)  # not cropped
+    assert not [r for r in estimate.detect_holes(notched, expected_count=30).rejected if "partly covered" in r.reason]
+    ms = estimate.measure(notched, s.camera.intrinsics, s.plate)
+    flagged = [m for m in ms if m.rejected]
+    assert [m.hole for m in flagged] == [COVERED] and "fit residual" in flagged[0].rejected
+    assert len(ms) == 30 and estimate.plate_normal(ms).n_holes == 29
     n = f.truth.hole(0, 0).front.normal
     assert max(_angle_deg(m.selected.normal, n) for m in ms if m.hole != COVERED) < 0.2
-    bad = next(m for m in ms if m.hole == COVERED)
-    assert min(_angle_deg(c.normal, n) for c in bad.candidates) > 1.0  # its own pose is wrong either way
 
 
 def test_a_one_hole_target_on_a_plate_image_is_refused(frame):
