@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _chain
+from . import pose_chain
 from ._ellipse import distance_jacobian, geometric_fit, shape_axes
 from ._errors import SolverError
 from ._inputs import calibration_covariance, checked_fit, edge_points, intrinsics, measurement_sigma, optional_positive, positive
@@ -119,7 +119,7 @@ def shape_jacobian(e: np.ndarray, K: np.ndarray, radius: float, ref: np.ndarray)
     """Pose vectors (2, 9) at ``e`` and d pose / d e (2, 9, 5), central differences."""
     h = _shape_steps(e)
     E = np.concatenate([e[None], e + np.diag(h), e - np.diag(h)])
-    y = _chain.pose_vectors(E, K, radius, ref)
+    y = pose_chain.pose_vectors(E, K, radius, ref)
     J = (y[1:6] - y[6:11]) / (2 * h[:, None, None])  # (5, 2, 9)
     return y[0], np.transpose(J, (1, 2, 0))
 
@@ -133,8 +133,8 @@ def K_jacobian(e: np.ndarray, K: np.ndarray, radius: float, ref: np.ndarray) -> 
         Kp, Km = K.copy(), K.copy()
         Kp[ij] += h
         Km[ij] -= h
-        yp = _chain.pose_vectors(e[None], Kp, radius, ref)[0]
-        ym = _chain.pose_vectors(e[None], Km, radius, ref)[0]
+        yp = pose_chain.pose_vectors(e[None], Kp, radius, ref)[0]
+        ym = pose_chain.pose_vectors(e[None], Km, radius, ref)[0]
         J[:, :, j] = (yp - ym) / (2 * h)
     return J
 
@@ -185,7 +185,7 @@ def linear(points_or_measurement, K, radius: float, sigma: float | None = None, 
     sigma = optional_positive(sigma, "sigma")
     checked_fit(points, sigma)
     e, d, s_used, estimated, cov_e = fit_shape(points, sigma)
-    _, n0 = _chain.solve(e[None], K, radius)
+    _, n0 = pose_chain.solve(e[None], K, radius)
     ref = n0[0]
     y, Je = shape_jacobian(e, K, radius, ref)
     cov = np.einsum("bij,jk,blk->bil", Je, cov_e, Je)

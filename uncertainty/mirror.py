@@ -31,7 +31,7 @@ import numpy as np
 
 import estimate
 
-from ._chain import match_branches
+from .pose_chain import match_branches
 from ._errors import SolverError
 from .angles import pose_vector
 from .model import PoseModel

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _chain
+from . import pose_chain
 from ._ellipse import distances, geometric_fit
 from ._errors import ConvergenceWarning, SolverError, UncertaintyInputError
 from ._inputs import calibration_covariance, edge_points, intrinsics, measurement_sigma, optional_positive, positive
@@ -120,7 +120,7 @@ def _run_batch(rng, foot, e, K, Kc, sigma, radius, ref, M) -> tuple[np.ndarray, 
         Ks = np.broadcast_to(K, (M, 3, 3)).copy()
         for j, ij in enumerate([(0, 0), (1, 1), (0, 2), (1, 2), (0, 1)][: len(Kc)]):
             Ks[:, ij[0], ij[1]] += draws[:, j]
-    return _chain.pose_vectors(shapes, Ks, radius, ref), stuck
+    return pose_chain.pose_vectors(shapes, Ks, radius, ref), stuck
 
 
 def _check_not_degenerate(samples: np.ndarray, stuck: int) -> None:
