@@ -25,7 +25,7 @@ from scipy.stats import chi2
 from typer.testing import CliRunner
 
 import render
-from experiments.cli import app
+from experiments.cli import app, main
 from experiments.frame_cache import cached_render
 
 PLATE_TOML = """[target]
@@ -113,29 +113,32 @@ def test_the_csv_and_the_overlay(run):
     assert "1 pose" not in meas.output and "12 pose(s)" in meas.output
 
 
-def _fails(args, *match):
-    res = CliRunner().invoke(app, ["measure", *map(str, args)])
-    lines = [ln for ln in res.output.strip().splitlines() if ln]
-    assert res.exit_code == 2 and len(lines) == 1 and lines[0].startswith("circlepose: error: "), res.output
+def _fails(capsys, args, *match):
+    """The console script's entry point (its central error handling) on ``args``."""
+    with pytest.raises(SystemExit) as stop:
+        main(["measure", *map(str, args)])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.strip().splitlines() if ln]
+    assert stop.value.code == 2 and len(lines) == 1 and lines[0].startswith("circlepose: error: "), err
     for m in match:
         assert m in lines[0], lines[0]
     return lines[0]
 
 
-def test_user_errors_are_one_line_and_exit_two(run, tmp_path):
+def test_user_errors_are_one_line_and_exit_two(run, tmp_path, capsys):
     d, _, _, frame_dir = run
     img, cal, target = frame_dir / "sensor_16bit.png", d / "calib.json", d / "plate.toml"
-    _fails([tmp_path / "none.png", "--calib", cal, "--target", target], "does not exist")
+    _fails(capsys, [tmp_path / "none.png", "--calib", cal, "--target", target], "does not exist")
     (tmp_path / "t.toml").write_text(PLATE_TOML + "holes = 12\n")
-    _fails([img, "--calib", cal, "--target", tmp_path / "t.toml"], "unknown target fields", "holes")
+    _fails(capsys, [img, "--calib", cal, "--target", tmp_path / "t.toml"], "unknown target fields", "holes")
     (tmp_path / "c.json").write_text(cal.read_text()[:200])
-    _fails([img, "--calib", tmp_path / "c.json", "--target", target], "c.json")
+    _fails(capsys, [img, "--calib", tmp_path / "c.json", "--target", target], "c.json")
     small = tmp_path / "small.png"
     cv2.imwrite(str(small), cv2.imread(str(img), cv2.IMREAD_UNCHANGED)[:200, :300])
-    _fails([small, "--calib", cal, "--target", target], "300 x 200", "320 x 240")
+    _fails(capsys, [small, "--calib", cal, "--target", target], "300 x 200", "320 x 240")
     cv2.imwrite(str(tmp_path / "black.png"), np.zeros((240, 320), np.uint8))
-    _fails([tmp_path / "black.png", "--calib", cal, "--target", target], "nothing measured")
-    _fails([img, "--calib", cal, "--target", target, "--x-axis", "1"], "--x-axis")
+    _fails(capsys, [tmp_path / "black.png", "--calib", cal, "--target", target], "nothing measured")
+    _fails(capsys, [img, "--calib", cal, "--target", target, "--x-axis", "1"], "--x-axis")
 
 
 def test_a_yaml_calibration_without_covariance_is_taken_as_exact(run, tmp_path):
