@@ -68,7 +68,7 @@ import time
 t0 = time.perf_counter()
 import render, estimate
 scene = render.default_scene(tilt_deg=20.0, thickness_mm={t})
-frame = render.render(scene, spp=1, seed=0)
+frame = render.render(scene, spp=16, seed=0)
 t1 = time.perf_counter()
 estimate.measure(frame.image, scene.camera.intrinsics, scene.plate, detector="{det}")
 t2 = time.perf_counter()

@@ -29,7 +29,6 @@ from .sphere import (
     SPHERE_DETECTORS,
     SphereMeasurement,
     SphereMeasurements,
-    SphereTarget,
     image_polarity,
     measure_sphere,
     measure_spheres,
@@ -60,7 +59,7 @@ __all__ = [
     "effective_sigma_px", "distorted_rims", "RIM_PASSES", "corner_mask", "image_edge_options", "rim_images",
     "support_radius_px", "undistort_edges",
     # balls (Section IV on images)
-    "SphereTarget", "SphereMeasurement", "SphereMeasurements", "measure_spheres", "measure_sphere", "sphere_edges",
+    "SphereMeasurement", "SphereMeasurements", "measure_spheres", "measure_sphere", "sphere_edges",
     "edge_noise", "image_polarity", "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "noise_whitening",
     "outline_distances", "sphere_outline_conic", "edge_noise",
     # holes of unknown radius from two frames along the optical axis (Section III-B-2 on images)

@@ -28,7 +28,7 @@ uncertainties by component: edge, calibration, total). Frames and units:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 from skimage.filters import threshold_otsu
@@ -42,8 +42,9 @@ from ..forward.camera import Camera
 from ..forward.distortion import undistort_pixels
 from ..forward.geometry import Sphere
 from ..forward.projection import project_points
+from ..forward.target import SphereSet, SphereTarget
 from ..solver.sphere import sphere_center
-from ..validate import as_image, positive_scalar
+from ..validate import as_image
 from .camera_sensitivity import CAMERA_PARAMETERS, camera_covariance, implicit_camera_jacobian
 from .detect import Blob, detect_holes
 from .results import MeasureFailure
@@ -52,37 +53,6 @@ from .sphere_fit import SphereFit, fit_sphere_outline, outline_distances
 
 #: Edge detectors of :func:`measure_spheres`.
 SPHERE_DETECTORS = ("limb", "gradient", "moment")
-
-
-@dataclass(frozen=True)
-class SphereTarget:
-    """One ball of a target: its ``id``, ``radius_mm`` and optionally an
-    approximate centre (camera frame, mm) that tells it from the others."""
-
-    id: str
-    radius_mm: float
-    approx_center_mm: tuple[float, float, float] | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "id", str(self.id))
-        object.__setattr__(self, "radius_mm", positive_scalar(self.radius_mm, "radius_mm"))
-
-    @classmethod
-    def from_spec(cls, spec: "SphereTarget | Mapping[str, Any] | float", index: int = 0) -> "SphereTarget":
-        """A target ball from itself, a dict (``id``, ``radius_mm``[,
-        ``approx_center_mm``]) or a bare radius (id ``sphere{index}``)."""
-        if isinstance(spec, cls):
-            return spec
-        if isinstance(spec, Mapping):
-            unknown = sorted(set(spec) - {"id", "radius_mm", "approx_center_mm"})
-            if unknown:
-                raise InvalidInputError(f"unknown field {unknown[0]!r} of a sphere target; known: id, radius_mm, "
-                                        "approx_center_mm")
-            if "radius_mm" not in spec:
-                raise InvalidInputError("a sphere target needs radius_mm")
-            c = spec.get("approx_center_mm")
-            return cls(spec.get("id", f"sphere{index}"), spec["radius_mm"], None if c is None else tuple(map(float, c)))
-        return cls(f"sphere{index}", spec)
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,6 +142,8 @@ def image_polarity(image) -> str:
 
 
 def _targets(spheres) -> list[SphereTarget]:
+    if isinstance(spheres, SphereSet):
+        return list(spheres.spheres)
     items = [spheres] if isinstance(spheres, (int, float, SphereTarget, Mapping)) else list(spheres)
     if not items:
         raise InvalidInputError("the target holds no sphere")
@@ -261,11 +233,12 @@ def measure_spheres(
     camera : Camera
         The camera (:class:`estimate.Camera` or what
         :meth:`estimate.Camera.from_spec` reads).
-    spheres : SphereTarget, dict, float or a sequence of them
-        The target's balls (a bare number is a radius in mm).
+    spheres : SphereSet, SphereTarget, dict, float or a sequence of them
+        The target's balls (a bare number is a radius in mm; a
+        :class:`estimate.SphereSet` is a ``kind = "spheres"`` target file's).
     polarity : {"dark", "bright"}, optional
         Dark silhouettes on a back light or bright balls on a dark field; by
-        default :func:`image_polarity`.
+        default the SphereSet's, else :func:`image_polarity`.
     detector : {"limb", "gradient", "moment"}
         The limb detector (:func:`estimate.limb_edges`) or a step detector.
     edge_options : optional
@@ -293,6 +266,8 @@ def measure_spheres(
     targets = _targets(spheres)
     if detector not in SPHERE_DETECTORS:
         raise InvalidInputError(f"detector must be one of {SPHERE_DETECTORS}, got {detector!r}")
+    if polarity is None and isinstance(spheres, SphereSet):
+        polarity = spheres.polarity
     polarity = image_polarity(image) if polarity is None else polarity
     if detector == "limb":
         edge_options = limb_options(edge_options)

@@ -22,10 +22,11 @@ from .distortion import (
 )
 from .geometry import Circle, Sphere, plane_basis
 from .projection import project_circle, project_circles, project_points, project_sphere, projected_center
-from .target import TARGET_KINDS, CircleTarget, PlateModel, Target, TargetCircle, read_target
+from .target import TARGET_KINDS, CircleTarget, PlateModel, SphereSet, SphereTarget, Target, TargetCircle, read_target
 
 __all__ = [
-    "Camera", "CameraModel", "Target", "PlateModel", "CircleTarget", "TargetCircle", "TARGET_KINDS",
+    "Camera", "CameraModel", "Target", "PlateModel", "CircleTarget", "TargetCircle", "SphereSet", "SphereTarget",
+    "TARGET_KINDS",
     "read_target", "Conic", "Ellipse", "Circle", "Sphere", "plane_basis",
     "project_circle", "project_circles", "project_points", "project_sphere", "projected_center",
     "distort_normalized", "distort_pixels", "distortion_jacobian", "normalized_to_pixels", "pixels_to_normalized",

@@ -1,6 +1,6 @@
 """The target: what the camera looks at, in its own frame.
 
-Two kinds, one per class, both read from the same files (a ``[target]``
+Three kinds, one per class, both read from the same files (a ``[target]``
 table whose ``kind`` names the class: :data:`TARGET_KINDS`,
 :func:`read_target`):
 
@@ -8,6 +8,8 @@ table whose ``kind`` names the class: :data:`TARGET_KINDS`,
   circular through-holes (the paper's plate; the calibration's target).
 * ``kind = "circles"``, :class:`CircleTarget`: any layout of circles, each
   with its own id, centre and radius (asymmetric, mixed radii, or one circle).
+* ``kind = "spheres"``, :class:`SphereSet`: balls of known radii (Section IV),
+  each located on its own (no common frame).
 
 Target frame (``docs/conventions.md``): the FRONT face is z = 0 with +z out
 of it towards the camera, millimetres; the material of a plate ``thickness_mm``
@@ -18,7 +20,7 @@ a column (increasing row): hole (row, col) has its front-rim centre at
 behind it. Back-lit, the holes image bright on a dark plate
 (``polarity="bright"``); dark circles on a bright field are ``"dark"``.
 
-Every kind answers what the measuring chain asks of a target: ``kind``,
+Every kind of circles answers what the measuring chain asks of a target: ``kind``,
 ``labels`` (the holes' ids: (row, col) for a grid, the circles' own ids),
 ``n_holes``, ``contains``, ``hole_centers``, ``radius_of``, ``hole_radii``,
 ``layout_center_mm``, ``thickness_mm`` and ``polarity``.
@@ -397,10 +399,130 @@ class CircleTarget:
         return cls.from_dict(read_target_file(path))
 
 
+@dataclass(frozen=True)
+class SphereTarget:
+    """One ball of a target: its ``id``, ``radius_mm`` and optionally an
+    approximate centre (camera frame, mm) that tells it from the others."""
+
+    id: str
+    radius_mm: float
+    approx_center_mm: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "id", str(self.id))
+        object.__setattr__(self, "radius_mm", positive_scalar(self.radius_mm, "radius_mm"))
+        c = self.approx_center_mm
+        if c is not None:
+            try:
+                c = tuple(float(x) for x in c)
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(f"approx_center_mm must be three numbers, got {c!r}") from exc
+            if len(c) != 3 or not all(math.isfinite(x) for x in c) or c[2] <= 0:
+                raise InvalidInputError(f"approx_center_mm must be three finite numbers with z > 0 (in front of "
+                                        f"the camera), got {self.approx_center_mm!r}")
+            object.__setattr__(self, "approx_center_mm", c)
+
+    @classmethod
+    def from_spec(cls, spec: "SphereTarget | Mapping[str, Any] | float", index: int = 0) -> "SphereTarget":
+        """A target ball from itself, a dict (``id``, ``radius_mm``[,
+        ``approx_center_mm``]) or a bare radius (id ``sphere{index}``)."""
+        if isinstance(spec, cls):
+            return spec
+        if isinstance(spec, Mapping):
+            unknown = sorted(set(spec) - {"id", "radius_mm", "approx_center_mm"})
+            if unknown:
+                raise InvalidInputError(f"unknown field {unknown[0]!r} of a sphere target; known: id, radius_mm, "
+                                        "approx_center_mm")
+            if "radius_mm" not in spec:
+                raise InvalidInputError("a sphere target needs radius_mm")
+            return cls(spec.get("id", f"sphere{index}"), spec["radius_mm"], spec.get("approx_center_mm"))
+        return cls(f"sphere{index}", spec)
+
+
+@dataclass(frozen=True)
+class SphereSet:
+    """Balls in front of the camera (``kind = "spheres"``): each a
+    :class:`SphereTarget` (``id``, ``radius_mm``, optionally
+    ``approx_center_mm`` in the camera frame, which tells the balls apart;
+    without it they are matched left to right in the image), imaged with
+    ``polarity`` ``"dark"`` (silhouettes against a back light), ``"bright"``
+    (lit balls on a dark field) or None (decided from the image,
+    :func:`estimate.image_polarity`).
+
+    A target file::
+
+        [target]
+        kind = "spheres"
+        [[target.sphere]]
+        id = "A"
+        radius_mm = 20.0
+    """
+
+    spheres: tuple[SphereTarget, ...]
+    polarity: str | None = None
+    #: The target file's ``kind`` of this class.
+    kind: ClassVar[str] = "spheres"
+    #: Balls have no plate: what the chain's other kinds call thickness.
+    thickness_mm: ClassVar[float] = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.spheres, (str, bytes, Mapping)) or not hasattr(self.spheres, "__iter__"):
+            raise InvalidInputError(f"spheres must be a sequence of spheres, got {type(self.spheres).__name__}")
+        balls = tuple(SphereTarget.from_spec(b, i) for i, b in enumerate(self.spheres))
+        if not balls:
+            raise InvalidInputError("a spheres target needs at least one sphere")
+        ids = [b.id for b in balls]
+        if len(set(ids)) != len(ids):
+            raise InvalidInputError(f"sphere ids must be unique, got {ids}")
+        object.__setattr__(self, "spheres", balls)
+        if self.polarity is not None:
+            _check_polarity(self.polarity)
+
+    @property
+    def labels(self) -> list[str]:
+        return [b.id for b in self.spheres]
+
+    @property
+    def n_holes(self) -> int:
+        """The number of balls (the name the chain's other kinds share)."""
+        return len(self.spheres)
+
+    def contains(self, label) -> bool:
+        return label in self.labels
+
+    def to_dict(self) -> dict[str, Any]:
+        """The target as a plain JSON-able dict (``sphere``: one table per ball)."""
+        balls = [{k: v for k, v in asdict(b).items() if v is not None} for b in self.spheres]
+        return {"kind": self.kind, "polarity": self.polarity, "sphere": balls}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "SphereSet":
+        """A spheres target from a dict (or its ``"target"`` table) with
+        ``kind = "spheres"``, ``sphere`` (or ``spheres``): a list of tables of
+        ``id``, ``radius_mm`` and optionally ``approx_center_mm``, and
+        optionally ``polarity``."""
+        d = target_table(d)
+        if _kind_of(d, cls.kind) != cls.kind:
+            raise InvalidInputError(f"a {d.get('kind')!r} target is not a {cls.__name__}")
+        _unknown(d, ("kind", "sphere", "spheres", "polarity"), "spheres target")
+        if "sphere" in d and "spheres" in d:
+            raise InvalidInputError("give the balls as sphere or spheres, not both")
+        balls = d.get("sphere", d.get("spheres"))
+        if not isinstance(balls, (list, tuple)) or not all(isinstance(b, Mapping) for b in balls):
+            raise InvalidInputError("a spheres target needs its balls: [[target.sphere]] tables with id, radius_mm "
+                                    "(and optionally approx_center_mm)")
+        return cls(tuple(SphereTarget.from_spec(b, i) for i, b in enumerate(balls)), d.get("polarity"))
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SphereSet":
+        """A spheres target from a JSON or TOML file."""
+        return cls.from_dict(read_target_file(path))
+
+
 #: The kinds a target file may name (``[target] kind = ...``) and the class of
 #: each. A kind is added here with a class that has ``from_dict``; the
 #: measuring chain reads the fields listed in the module docstring.
-TARGET_KINDS: dict[str, type] = {"grid": Target, "circles": CircleTarget}
+TARGET_KINDS: dict[str, type] = {"grid": Target, "circles": CircleTarget, "spheres": SphereSet}
 
 
 def read_target(spec: Any = None):
@@ -431,5 +553,5 @@ def read_target(spec: Any = None):
 #: The measuring chain's former name of :class:`Target`.
 PlateModel = Target
 
-__all__ = ["Target", "PlateModel", "CircleTarget", "TargetCircle", "TARGET_KINDS", "POLARITIES", "CIRCLE_FIELDS",
+__all__ = ["Target", "PlateModel", "CircleTarget", "TargetCircle", "SphereSet", "SphereTarget", "TARGET_KINDS", "POLARITIES", "CIRCLE_FIELDS",
            "read_target", "read_target_file", "target_table"]

@@ -38,6 +38,7 @@ from .plate import plate_pose
 from .points import HolePoints
 from .posterior import hole_posterior
 from .result import COMPONENTS, HolePose, MeasureResult, RejectedBlob
+from .spheres import measure_sphere_image
 
 #: The note of a pose whose branch one image cannot choose.
 BRANCH_NOTE = ("one image of this circle cannot choose between the two branches of its pose (Safaee-Rad et al. "
@@ -202,6 +203,8 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
     params: CameraParameters = camera_parameters(calibration)
     tgt = read_target(target)
     check_image_size(img, params.camera)
+    if isinstance(tgt, estimate.SphereSet):
+        return measure_sphere_image(img, params, tgt, calibration_term=calibration_term)
     offset = _offset_prior(edge_offset, detector, tgt.thickness_mm)
     try:
         ms = estimate.measure(img, params.camera, tgt, x_axis_px=tuple(float(v) for v in x_axis_px),

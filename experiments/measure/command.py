@@ -32,6 +32,9 @@ def parse_vector(text: str | None, n: int, what: str) -> tuple[float, ...] | Non
 
 def summary_line(name: str, result: MeasureResult) -> str:
     """One line per image for the terminal."""
+    if result.spheres:
+        worst = max(float(b.u_center_mm().max()) for b in result.spheres)
+        return f"{name}: {len(result.spheres)} ball(s), {len(result.rejected_blobs)} left out, centre +-{worst:.3f} mm"
     used = [h for h in result.holes if h.rejected is None]
     left = sum(1 for h in result.holes if h.rejected) + len(result.rejected_blobs)
     plate = "" if result.plate is None else (f", plate normal +-{result.plate.sigma_normal_deg:.3f} deg, "

@@ -68,7 +68,7 @@ def measurement_json(result: MeasureResult, image: np.ndarray, target, image_pat
 
 def csv_text(result: MeasureResult, image_name: str) -> str:
     """The CSV of one image: one row per reported pose."""
-    rows = [{"image": image_name, **h.csv_row()} for h in result.holes]
+    rows = [{"image": image_name, **h.csv_row()} for h in [*result.holes, *result.spheres]]
     names = list(dict.fromkeys(k for r in rows for k in r))
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=names, lineterminator="\n")

@@ -1,7 +1,8 @@
 """The picture of one measurement: the raw image with each fitted rim drawn
 where the lens put it (the pose's rims projected, then distorted with the
 calibration's coefficients), every hole's id, and the holes and blobs left
-out marked with their reason.
+out marked with their reason; for balls, each fitted outline (the cone's
+ellipse of the measured centre, distorted) and its id.
 
 Colours (BGR): green the front rim of a used hole, cyan its back rim (thick
 plate), orange a hole whose two branches are both reported, red a rejected
@@ -68,6 +69,12 @@ def rim_points(circle: estimate.Circle, K: np.ndarray, dist: np.ndarray, n: int 
     return estimate.distort_pixels(pts, K, dist) if np.any(dist != 0) else pts
 
 
+def outline_points(sphere: estimate.Sphere, K: np.ndarray, dist: np.ndarray, n: int = RIM_POINTS) -> np.ndarray:
+    """``n`` points (px) of a camera-frame ball's outline where the lens puts it."""
+    pts = estimate.project_sphere(sphere, K).boundary_points(n)
+    return estimate.distort_pixels(pts, K, dist) if np.any(dist != 0) else pts
+
+
 def draw_overlay(image: np.ndarray, result: MeasureResult, target) -> np.ndarray:
     """The overlay (module docstring) as an 8-bit BGR array."""
     base = display_image(image)
@@ -92,18 +99,23 @@ def draw_overlay(image: np.ndarray, result: MeasureResult, target) -> np.ndarray
         label = _id_text(h.id) + (f" X {_short(h.rejected)}" if h.rejected else "") + \
             (" (2 branches)" if h.branch is not None else "")
         _text(canvas, label, (pts[:, 0].min(), pts[:, 1].min() - 2), zoom, RED if h.rejected else WHITE)
+    for ball in result.spheres:
+        pts = outline_points(estimate.Sphere(ball.center_mm, ball.radius_mm), K, dist)
+        _poly(canvas, pts, zoom, GREEN, 2 if zoom >= 2 else 1)
+        _text(canvas, str(ball.id), (pts[:, 0].min(), pts[:, 1].min() - 2), zoom, WHITE)
     for b in result.rejected_blobs:
         u, v = b.centroid_px
         c = (int(round((u + 0.5) * zoom)), int(round((v + 0.5) * zoom)))
         cv2.drawMarker(canvas, c, RED, cv2.MARKER_TILTED_CROSS, 4 * zoom + 8, 2, cv2.LINE_AA)
         name = "" if b.id is None else _id_text(b.id) + " "
         _text(canvas, f"{name}{_short(b.reason)}", (u + 6, v + 10 / zoom), zoom, RED)
-    legend = "green: fitted front rim" + (", cyan: back rim" if t > 0 else "") + \
-        ", orange: branch not chosen, red X: left out (reason)"
+    legend = ("green: fitted outline" if result.spheres else "green: fitted front rim") + \
+        (", cyan: back rim" if t > 0 else "") + ("" if result.spheres else ", orange: branch not chosen") + \
+        ", red X: left out (reason)"
     h_px = canvas.shape[0]
     cv2.rectangle(canvas, (0, h_px - 22), (canvas.shape[1], h_px), (0, 0, 0), -1)
     cv2.putText(canvas, legend, (6, h_px - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.45, WHITE, 1, cv2.LINE_AA)
     return canvas
 
 
-__all__ = ["draw_overlay", "display_image", "rim_points", "MIN_WIDTH_PX"]
+__all__ = ["draw_overlay", "display_image", "rim_points", "outline_points", "MIN_WIDTH_PX"]

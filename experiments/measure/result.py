@@ -152,7 +152,9 @@ class MeasureResult:
     (``rejected_blobs``), ``notes`` (what the reader must know: an exact
     calibration, an unresolved branch, ...), the ``camera`` used, the joint
     ``budget`` (:class:`experiments.measure.budget.PoseBudget`) of the
-    stacked poses in ``holes``' order, and the chain's ``measurements``."""
+    stacked poses in ``holes``' order, and the chain's ``measurements``;
+    for a ``kind = "spheres"`` target, ``spheres`` hold the balls' centres
+    (:class:`experiments.measure.spheres.SpherePose`) and ``holes`` is empty."""
 
     holes: list[HolePose]
     plate: PlatePose | None
@@ -162,6 +164,7 @@ class MeasureResult:
     budget: object
     measurements: object
     settings: dict = field(default_factory=dict)
+    spheres: list = field(default_factory=list)
 
     def hole(self, id_, branch: int | None = None) -> HolePose:
         """The pose of hole ``id_`` (and ``branch``, where both are reported)."""
@@ -182,7 +185,8 @@ class MeasureResult:
             "R_target_to_camera": p.R.tolist(),
             "holes": [list(h) if isinstance(h, tuple) else h for h in p.holes],
         }
-        return {"holes": [h.to_dict() for h in self.holes], "plate": plate,
+        return {"holes": [h.to_dict() for h in self.holes], "spheres": [b.to_dict() for b in self.spheres],
+                "plate": plate,
                 "rejected_blobs": [b.to_dict() for b in self.rejected_blobs], "notes": list(self.notes),
                 "settings": self.settings}
 
