@@ -119,7 +119,9 @@ def cold_start(thickness: float, detector: str) -> dict:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
         code = COLD_START.format(t=thickness, det=detector)
         for key in ("empty_cache", "filled_cache"):
-            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+            if res.returncode != 0:
+                raise RuntimeError(f"cold start ({key}) failed:\n{res.stderr[-3000:]}")
             first, second = (float(x) for x in res.stdout.split())
             out[key] = {"first_measure_s": first, "second_measure_s": second}
     return out

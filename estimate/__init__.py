@@ -68,6 +68,9 @@ from .chain import (
     rim_images,
     screen_holes,
     support_radius_px,
+    image_file,
+    read_image,
+    view_name,
 )
 from .edges import (
     EdgePoints,
@@ -196,7 +199,7 @@ __all__ = [
     "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "GridOrientation", "identify_grid",
     "LayoutIdentification", "identify_layout", "screen_holes", "joint_pose_covariance",
     "Measurement", "Measurements", "MeasureFailure", "PlateNormal", "measure", "plate_normal", "distorted_rims",
-    "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
+    "read_image", "image_file", "view_name", "RIM_PASSES", "image_edge_options", "support_radius_px", "rim_images", "corner_mask",
     # balls (Section IV on images), the camera's share of a measurement's uncertainty
     "SphereTarget", "SphereMeasurement", "SphereMeasurements", "measure_spheres", "sphere_edges", "image_polarity",
     "SPHERE_DETECTORS", "SphereFit", "fit_sphere_outline", "CAMERA_PARAMETERS", "camera_covariance",

@@ -13,7 +13,8 @@ from .errors import ExperimentError, MissingComponentError
 ENTRY_POINTS = ("calibrate_files", "run_cli", "calibrate_cli")
 
 
-def run_calibrate(images: Sequence[Path], plate: Path, out: Path) -> Path:
+def run_calibrate(images: Sequence[Path], plate: Path, out: Path, model: str = "k1k2",
+                  x_axis_px: tuple[float, float] | None = None) -> Path:
     """Calibrate from ``images`` of ``plate`` and write ``out`` (calib prints
     per image its residual or why it was left out); raises
     :class:`MissingComponentError` while :mod:`calib` has no entry point, and
@@ -23,7 +24,7 @@ def run_calibrate(images: Sequence[Path], plate: Path, out: Path) -> Path:
         fn = getattr(calib, name, None)
         if fn is not None:
             try:
-                result = fn([Path(p) for p in images], Path(plate), Path(out))
+                result = fn([Path(p) for p in images], Path(plate), Path(out), model=model, x_axis_px=x_axis_px)
             except calib.CalibError as exc:
                 raise ExperimentError(f"calibration failed: {exc}") from exc
             return Path(result) if result is not None else Path(out)

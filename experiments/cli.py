@@ -111,13 +111,20 @@ def render_command(scene: Optional[Path] = typer.Argument(None, help="scene file
 
 
 @app.command("calibrate")
-def calibrate_command(images: List[Path] = typer.Argument(..., help="rendered views (folders or sidecar JSON files)"),
-              plate: Path = typer.Option(..., "--plate", help="plate description (JSON/TOML)"),
-              out: Path = typer.Option(Path("calib.json"), "--out", help="calibration file to write")) -> None:
+def calibrate_command(images: List[Path] = typer.Argument(..., help="views of the plate: image files (8- or 16-bit "
+                                                                   "PNG/TIFF, .npy), frame folders or their truth.json"),
+              plate: Path = typer.Option(..., "--plate", help="plate description (a TOML or JSON [target] table)"),
+              out: Path = typer.Option(Path("calib.json"), "--out", help="calibration file to write (and its .yaml)"),
+              model: str = typer.Option("k1k2", "--model", help="distortion model: k1, k1k2, k1k2k3, k1k2p1p2, "
+                                                               "full; +skew frees the skew"),
+              x_axis: Optional[str] = typer.Option(None, "--x-axis", metavar="DU,DV",
+                                                   help="rough image direction of the plate's +x in every view "
+                                                        "(default: the labelling nearest +u)")) -> None:
     """Calibrate the camera from plate views and write the calibration."""
     from .calibrate_cmd import run_calibrate  # lazy: keeps `circlepose --help` fast (calib, solver)
+    from .measure.command import parse_vector
 
-    path = run_calibrate(images, plate, out)
+    path = run_calibrate(images, plate, out, model=model, x_axis_px=parse_vector(x_axis, 2, "--x-axis"))
     typer.echo(f"calibration: {path}")
 
 

@@ -157,3 +157,18 @@ def test_a_yaml_calibration_without_covariance_is_taken_as_exact(run, tmp_path):
     assert any("intrinsics taken as exact" in n for n in out["notes"])
     assert all(max(h["u_center_mm"]["calibration"]) == 0 for h in out["holes"])
     assert not (tmp_path / "o" / "sensor_16bit_overlay.png").exists()
+
+
+def test_calibrate_takes_frame_folders_and_sidecars_with_model_and_x_axis(run, tmp_path):
+    d = run[0]
+    views = [d / "view0", d / "view1", d / "view2", d / "view3" / "truth.json", d / "view4" / "truth.json"]
+    main_args = ["calibrate", *map(str, views), "--plate", str(d / "plate.toml"), "--out", str(tmp_path / "c.json"),
+                 "--model", "k1", "--x-axis", "1,0"]
+    res = CliRunner().invoke(app, main_args)
+    assert res.exit_code == 0, res.output
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert [v["name"] for v in doc["views"]] == [f"view{i}" for i in range(5)] and not doc["left_out_views"]
+    assert doc["model"].startswith("k1") and "k2" not in doc["parameter_names"]
+    sd_fx = doc["std"]["fx"]
+    assert 0 < sd_fx < 5 and abs(doc["camera_matrix"][0][0] - 950.0) < 5 * sd_fx  # the rendered camera's fx
+    assert (tmp_path / "c.yaml").is_file()

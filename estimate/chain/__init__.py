@@ -23,6 +23,7 @@ from .consensus import screen_holes
 from .grid import GridIdentification, GridOrientation, identify_grid
 from .layout import LayoutIdentification, identify_layout
 from .measuring import joint_pose_covariance, measure, plate_normal, pose_covariance
+from .image_file import image_file, read_image, view_name
 from .recipe import RIM_PASSES, corner_mask, image_edge_options, rim_images, support_radius_px, undistort_edges
 from .results import MeasureFailure, Measurement, Measurements, PlateNormal, effective_sigma_px
 from .sphere import (
@@ -52,6 +53,7 @@ from .sphere_fit import SphereFit, fit_sphere_outline, outline_distances, sphere
 from .thick import distorted_rims
 
 __all__ = [
+    "read_image", "image_file", "view_name",
     "Blob", "Detections", "Rejection", "detect_holes", "GridIdentification", "GridOrientation", "identify_grid",
     "LayoutIdentification", "identify_layout", "screen_holes",
     "measure", "plate_normal", "pose_covariance", "joint_pose_covariance", "Measurement", "Measurements",

@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 import calib
@@ -22,26 +21,14 @@ from .camera import CameraParameters
 
 
 def read_image(path: str | Path) -> np.ndarray:
-    """A grey-level image from a file, in the file's own type: 8- or 16-bit
-    integers (PNG, TIFF, ...: any format OpenCV reads; colour is converted
-    to grey), floating point (TIFF, OpenEXR), or a ``.npy`` array."""
-    p = Path(path)
-    if not p.is_file():
-        raise MeasureInputError(f"image {p} does not exist" + (" (it is a folder)" if p.is_dir() else ""))
-    if p.suffix.lower() == ".npy":
-        try:
-            img = np.load(p, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise MeasureInputError(f"cannot read image {p}: {exc}") from exc
-    else:
-        img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise MeasureInputError(f"cannot read image {p}: not an image file OpenCV reads")
-        if img.ndim == 3:
-            img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
-    if img.ndim != 2 or img.size == 0:
-        raise MeasureInputError(f"image {p} must be one grey-level plane, got shape {img.shape}")
-    return img
+    """A grey-level image from a file (or a frame folder, or its truth
+    sidecar), in the file's own type: 8- or 16-bit integers (PNG, TIFF, ...:
+    any format OpenCV reads; colour is converted to grey), floating point
+    (TIFF, OpenEXR), or a ``.npy`` array (:func:`estimate.read_image`)."""
+    try:
+        return estimate.read_image(path)
+    except estimate.InvalidInputError as exc:
+        raise MeasureInputError(str(exc)) from exc
 
 
 def as_image(image) -> np.ndarray:
