@@ -84,6 +84,7 @@ import numpy as np
 
 from .area import area_ratio, pixel_disc_area, solve_bracketed, window_ellipse_area
 from .solution import LOCAL_CLEARANCE_PX, MIN_LOCAL_PIXELS, Solution, common_gains, model_radius, window_geometry
+from .offsets import exact_pixel_coverages
 from .square import square_solution
 
 #: A unit pixel's half-diagonal (px), with a margin for rounding.
@@ -180,15 +181,10 @@ def pixel_coverages(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, offsets
     (outside) the circle is covered wholly (not at all): only the others
     need the exact area (a third to a half of a band's, 1.5x faster)."""
     o = (d - rho)[:, None] * normals  # (M, 2) disc centre relative to the window centre
-    rel = o[:, None, :] - offsets  # disc centre relative to each pixel's centre
-    rho_p = np.broadcast_to(rho[:, None], rel.shape[:2])
     if blur > 0:
-        return pixel_disc_area(rel, rho_p, blur)
-    dist = np.hypot(rel[..., 0], rel[..., 1]) - rho_p  # pixel centre's distance outside the circle
-    cov = (dist < 0).astype(np.float64)
-    part = np.abs(dist) <= _HALF_DIAGONAL
-    cov[part] = pixel_disc_area(rel[part], rho_p[part])
-    return cov
+        rel = o[:, None, :] - offsets  # disc centre relative to each pixel's centre
+        return pixel_disc_area(rel, np.broadcast_to(rho[:, None], rel.shape[:2]), blur)
+    return exact_pixel_coverages(o, offsets, rho, _HALF_DIAGONAL)
 
 
 def band_area(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, offsets: np.ndarray, weights: np.ndarray,

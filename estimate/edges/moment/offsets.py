@@ -280,6 +280,40 @@ def _exact_areas(d, normals, rho, e):
     return out
 
 
+@numba.njit(cache=True)
+def _pixel_coverages(o, offsets, rho, half_diagonal):
+    m, p = offsets.shape[0], offsets.shape[1]
+    out = np.empty((m, p))
+    for i in range(m):
+        r = rho[i]
+        for j in range(p):
+            rx, ry = o[i, 0] - offsets[i, j, 0], o[i, 1] - offsets[i, j, 1]
+            dist = math.sqrt(rx * rx + ry * ry) - r
+            if dist < -half_diagonal:
+                out[i, j] = 1.0
+            elif dist > half_diagonal:
+                out[i, j] = 0.0
+            else:
+                x0, x1, y0, y1 = -0.5 - rx, 0.5 - rx, -0.5 - ry, 0.5 - ry
+                out[i, j] = (_quadrant_area(x1, y1, r) - _quadrant_area(x0, y1, r) - _quadrant_area(x1, y0, r)
+                             + _quadrant_area(x0, y0, r))
+    return out
+
+
+def exact_pixel_coverages(o: np.ndarray, offsets: np.ndarray, rho: np.ndarray, half_diagonal: float) -> np.ndarray:
+    """Coverage (M, P) of unit pixels at ``offsets`` (M, P, 2) or (P, 2) from
+    each window's centre by the disc of radius ``rho`` (M,) centred at ``o``
+    (M, 2) relative to it: whole (1) or none (0) where the pixel's centre
+    lies more than ``half_diagonal`` inside or outside the circle, else the
+    exact area (the formulas of :func:`estimate.edges.moment.area.rect_disc_area`,
+    compiled: the matched window's calibration spent 20 of its 22 s CPU in
+    them as numpy calls on ~50 pixels each)."""
+    o = np.ascontiguousarray(o, dtype=np.float64).reshape(-1, 2)
+    offsets = np.ascontiguousarray(np.broadcast_to(offsets, (o.shape[0],) + np.shape(offsets)[-2:]), dtype=np.float64)
+    rho = np.ascontiguousarray(np.broadcast_to(np.asarray(rho, dtype=np.float64), o.shape[:1]))
+    return _pixel_coverages(o, offsets, rho, float(half_diagonal))
+
+
 def exact_window_areas(d: np.ndarray, normals: np.ndarray, rho: np.ndarray, h: int) -> np.ndarray:
     """The exact model's area (M,) of windows of half-width ``h`` at offsets
     ``d`` (M,) (:func:`estimate.edges.moment.area.model_area`), compiled."""
@@ -307,4 +341,4 @@ def solve_window_offsets(target: np.ndarray, normals: np.ndarray, rho: np.ndarra
     return (d, ok, slope) if slope_step > 0 else (d, ok)
 
 
-__all__ = ["solve_window_offsets", "exact_window_areas", "ROOT_TOL_PX", "MAX_ROOT_STEPS", "PSI_TAIL"]
+__all__ = ["solve_window_offsets", "exact_window_areas", "exact_pixel_coverages", "ROOT_TOL_PX", "MAX_ROOT_STEPS", "PSI_TAIL"]
