@@ -44,7 +44,8 @@ the boundary crosses (their radiance is a multiple of 1/64; every other
 pixel is exactly 0 or 1), the same in every draw.
 
 Prints the table and writes bench/results/bench_edges_band.json (atomically;
-``bench_edges_band_clipped_levels.json`` with ``--clipped-levels``).
+a ``--clipped-levels`` run goes into the same file, under
+``clipped_levels_run``).
 Run: nice -n 5 .venv/bin/python bench/bench_edges_band.py [--draws 20] [--rendered-draws 4] [--clipped-levels]
 """
 
@@ -64,6 +65,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import render  # noqa: E402
 import estimate.edges.moment.detector as moment_detector  # noqa: E402
+from experiments.versions import run_record  # noqa: E402
 from estimate import Conic, EstimateError, detect_holes, fit_ellipse, subpixel_edges  # noqa: E402
 from estimate.edges.levels import Levels, band_pixels  # noqa: E402
 from estimate.edges.levels import blob_levels as _BLOB_LEVELS  # noqa: E402
@@ -255,9 +257,15 @@ def main() -> None:
     print("\nfloors:", json.dumps(fl))
     payload = {"clipped_levels": args.clipped_levels, "draws": args.draws, "rendered_draws": args.rendered_draws,
                "results": results, "floors": fl, "seconds": time.perf_counter() - t0}
-    out = RESULTS.with_name("bench_edges_band_clipped_levels.json") if args.clipped_levels else RESULTS
-    atomic_write_text(out, json.dumps(payload, indent=1))
-    print(f"wrote {out}")
+    # one file: a --clipped-levels run is kept beside the default one, under its own key
+    doc = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
+    payload["run"] = run_record()
+    if args.clipped_levels:
+        doc["clipped_levels_run"] = payload
+    else:
+        doc = {**payload, **({"clipped_levels_run": doc["clipped_levels_run"]} if "clipped_levels_run" in doc else {})}
+    atomic_write_text(RESULTS, json.dumps(doc, indent=1))
+    print(f"wrote {RESULTS}")
 
 
 if __name__ == "__main__":

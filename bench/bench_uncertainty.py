@@ -28,8 +28,8 @@ Both branch modes come from one chain (:mod:`uncertainty.mirror`).
 ``posterior_cpu_s`` is the CPU time of one
 :func:`uncertainty.posterior` call (both branches, to convergence) in a
 worker with one BLAS thread: the per-core timing (run it with ``--workers 1``
-on a quiet machine, e.g. ``--n-high 20 --n-low 20 --out
-bench_uncertainty_timing_1core.json``). A range with more than 200 trials
+on a quiet machine; ``bench/bench_uncertainty_grid.py`` times every cell of
+its grid the same way). A range with more than 200 trials
 also reports its first 200 (``first_200``: the trials of a default-size run).
 
 The first (about 35 min with 2 workers on a loaded 2-core machine) writes
@@ -333,7 +333,10 @@ def main() -> None:
                 report[name][f"first_{FIRST}"] = summarise(rows[:FIRST])
             report["complete"] = len(all_rows) == len(ranges)
             report["wall_s"] = time.time() - t0
-            atomic_write_text(out, json.dumps({"summary": report, "trials": all_rows}, indent=1))
+            # other runs kept in the same file (e.g. "timing_1core": a one-worker timing run's summary)
+            kept = {k: v for k, v in (json.loads(out.read_text()) if Path(out).is_file() else {}).items()
+                    if k not in ("summary", "trials")}
+            atomic_write_text(out, json.dumps({"summary": report, "trials": all_rows, **kept}, indent=1))
     print(f"coverage of nominal 95 % intervals ({'quick' if args.quick else 'full'}), per parameter")
     for name in ranges:
         r = report[name]
