@@ -39,8 +39,10 @@ def display_image(image: np.ndarray) -> np.ndarray:
 
 
 def _short(reason: str) -> str:
+    reason = reason.removeprefix("detection: ")
     head = reason.split(";")[0].split(":")[0].strip()
-    for word, short in (("cut by the image border", "border"), ("fit residual", "residual"), ("blob area", "area"),
+    for word, short in (("cut by the image border", "border"), ("partly covered", "covered"),
+                        ("fit residual", "residual"), ("blob area", "area"),
                         ("shape", "shape"), ("normal", "normal"), ("not one ellipse", "not an ellipse"),
                         ("surplus", "surplus"), ("too small", "too small"), ("merged", "merged")):
         if word in reason[:60]:
