@@ -184,11 +184,47 @@ def _circle_turning(points: np.ndarray) -> tuple[float, float]:
 
 
 def _check_determined(e: Ellipse, cov: np.ndarray) -> None:
-    sd_centre = float(np.sqrt(cov[0, 0] + cov[1, 1]))
+    """Refuse a fit whose centre is not determined by the points: a centre
+    standard deviation above the minor semi-axis (too short an arc for the
+    noise), or a centre variance that is NaN or negative (the first-order
+    covariance of a fit at a saddle, e.g. a far-off ellipse through one
+    branch of a hyperbola). An all-``inf`` covariance (five points, no
+    ``sigma_px``: not estimable, documented) passes."""
+    var_centre = float(cov[0, 0] + cov[1, 1])
+    if np.isnan(var_centre) or var_centre < 0:
+        raise InsufficientDataError(
+            f"the points do not determine the ellipse: the centre's first-order variance is {var_centre:.3g} px^2 "
+            "(not positive: the fit is at a saddle, not a minimum)"
+        )
+    sd_centre = float(np.sqrt(var_centre))
     if np.isfinite(sd_centre) and sd_centre > e.b:
         raise InsufficientDataError(
             f"arc too short for this noise: the centre's first-order standard deviation "
             f"({sd_centre:.3g} px) exceeds the minor semi-axis ({e.b:.3g} px)"
+        )
+
+
+#: The direct (algebraic) fit always returns an ellipse; when the best
+#: unconstrained conic (hyper) is not one and explains the points this many
+#: times better (RMS Sampson distance), the points are not an ellipse's.
+#: Measured: hyperbola points (40 x 25 px, 0.2 px noise) 9.5x (one branch)
+#: and 170x (both); true ellipses (300 random cases: 8-60 px, arcs of
+#: 30-360 deg, 0.05-1 px noise) whose hyper conic is no ellipse: at most 4.0x.
+NOT_AN_ELLIPSE_RATIO = 6.0
+
+
+def _check_direct_fit_is_an_ellipse(points: np.ndarray, conic: Conic) -> None:
+    """Refuse the direct fit's ellipse through points that a hyperbola or a
+    parabola explains far better (module constant above)."""
+    free, _, _ = fit_hyper(points, max_iter=1)
+    if free.is_ellipse:
+        return
+    rms_free = float(np.sqrt(np.mean(free.sampson_distance(points) ** 2)))
+    rms_ellipse = float(np.sqrt(np.mean(conic.sampson_distance(points) ** 2)))
+    if rms_ellipse > NOT_AN_ELLIPSE_RATIO * max(rms_free, 1e-9):
+        raise InsufficientDataError(
+            f"the points are not an ellipse's: the best conic through them is a {free.describe()} "
+            f"(rms {rms_free:.3g} px), the direct fit's ellipse is {rms_ellipse:.3g} px off"
         )
 
 
@@ -312,6 +348,7 @@ def fit_ellipse(
         sub, w_sub = pts[inliers], w_all[inliers]
         if method == "algebraic":
             conic, n_iter, converged = fit_algebraic(sub, None if w_user is None else w_sub), 0, True
+            _check_direct_fit_is_an_ellipse(sub, conic)
         elif method == "hyper":
             if w_user is not None:
                 raise InvalidInputError("weights are not supported by the hyper fit")
