@@ -87,6 +87,7 @@ from .edges import (
 from .errors import (
     AmbiguousSolutionError,
     DegenerateConicError,
+    EdgeOptionsWarning,
     EstimateError,
     FeatureNotFoundError,
     FitDidNotConvergeError,
@@ -170,7 +171,7 @@ from .thick import (
 
 __all__ = [
     # errors
-    "EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError", "AmbiguousSolutionError",
+    "EstimateError", "EdgeOptionsWarning", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError", "AmbiguousSolutionError",
     "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError",
     # forward model: conics, circles, projection, distortion, camera, target
     "Conic", "Ellipse", "Circle", "Sphere", "plane_basis", "Camera", "CameraModel", "Target", "PlateModel",

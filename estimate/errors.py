@@ -49,5 +49,10 @@ class FitDidNotConvergeError(EstimateError):
     """An iterative fit stopped without meeting its convergence criterion."""
 
 
-__all__ = ["EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError",
+class EdgeOptionsWarning(UserWarning):
+    """A fallback in the edge detector's options that no result records
+    (e.g. a blur that could be measured on no hole: ``blur_px = 0`` assumed)."""
+
+
+__all__ = ["EdgeOptionsWarning", "EstimateError", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError",
            "AmbiguousSolutionError", "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError"]

@@ -92,13 +92,25 @@ def whole_number(value, name: str, minimum: int = 0) -> int:
 
 def as_image(image) -> np.ndarray:
     """Return a 2-D float64 image, or raise :class:`ImageError` (empty,
-    non-finite) / :class:`InvalidInputError` (not 2-D)."""
-    img = np.asarray(image)
+    non-finite) / :class:`InvalidInputError` (not 2-D; not grey levels: a
+    boolean mask, complex, text, or objects that are not numbers)."""
+    try:
+        img = np.asarray(image)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise InvalidInputError(f"image must be a 2-D grey-level array (H, W): {exc}") from exc
+    if img.dtype == np.bool_:
+        raise InvalidInputError("image is boolean (a mask): the chain needs a grey-level image "
+                                "(uint8, uint16 or float) to place subpixel edges")
+    if img.dtype.kind not in "uifO":
+        raise InvalidInputError(f"image must hold real grey levels (uint, int or float), got dtype {img.dtype}")
     if img.size == 0:
         raise ImageError("image is empty (no pixels)")
     if img.ndim != 2:
         raise InvalidInputError(f"image must be a 2-D grey-level array (H, W), got shape {img.shape}")
-    img = img.astype(np.float64, copy=False)
+    try:
+        img = img.astype(np.float64, copy=False)
+    except (TypeError, ValueError) as exc:  # an object array of non-numbers
+        raise InvalidInputError(f"image must hold real grey levels, got {img.dtype} pixels: {exc}") from exc
     if not np.all(np.isfinite(img)):
         raise ImageError("image contains NaN or infinite pixels")
     return img

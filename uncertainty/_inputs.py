@@ -44,13 +44,13 @@ def _measurement_points(obj):
 
 
 def measurement_sigma(obj) -> float | None:
-    """A measurement's edge noise ``sigma_px`` (px) when it has a finite one, else None."""
+    """A measurement's edge noise ``sigma_px`` (px) when it has a finite positive one, else None."""
     s = getattr(obj, "sigma_px", None) if not isinstance(obj, np.ndarray) else None
     try:
         s = float(s) if s is not None else None
     except (TypeError, ValueError):
         return None
-    return s if s is not None and np.isfinite(s) else None
+    return s if s is not None and np.isfinite(s) and s > 0 else None
 
 
 def checked_fit(points: np.ndarray, sigma: float | None) -> None:

@@ -144,7 +144,7 @@ def _moment_ellipse(props) -> Ellipse:
 
 
 def check_image(img: np.ndarray, saturation: float | None, max_saturated_fraction: float) -> None:
-    """Raise :class:`ImageError` for an all-black, saturated or constant image."""
+    """Raise :class:`ImageError` for an all-black, saturated, constant or binary image."""
     lo, hi = float(img.min()), float(img.max())
     if hi <= 0:
         raise ImageError("image is all black (no pixel above 0)")
@@ -157,6 +157,11 @@ def check_image(img: np.ndarray, saturation: float | None, max_saturated_fractio
             )
     if hi == lo:
         raise ImageError(f"image is constant (every pixel is {lo})")
+    if not np.any((img > lo) & (img < hi)):
+        # a thresholded mask: its boundaries are pixel staircases, which no
+        # subpixel edge, shape test or noise estimate can be taken from
+        raise ImageError(f"image is binary (only the grey levels {lo:g} and {hi:g}): the chain needs "
+                         "the grey levels of the edges")
 
 
 def _default_saturation(image) -> float | None:

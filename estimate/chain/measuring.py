@@ -84,7 +84,7 @@ from .detect import MAX_AREA_RATIO, MIN_AREA_RATIO, Detections, detect_holes
 from .grid import GridIdentification, identify_grid
 from .layout import identify_layout
 from .recipe import image_edge_options, support_radius_px, undistort_edges
-from .results import MeasureFailure, Measurement, Measurements, PlateNormal, effective_sigma_px
+from .results import MeasureFailure, Measurement, Measurements, PlateNormal, effective_sigma_px, with_sigma
 from .thick import both_branches, choose_thick_branches
 
 
@@ -127,7 +127,8 @@ def _first_fit(image, blob, hole, K, coeffs, r, t, method, detector, options):
         selected = two.front
     else:
         two, used, selected = None, np.ones(len(und), bool), None
-    return Measurement(hole, blob, edges, und, fit, cands, selected, two, used, sigma if sigma else np.nan)
+    m = Measurement(hole, blob, edges, und, fit, cands, selected, two, used)
+    return with_sigma(m, sigma, fit.rms_px if two is None else two.rms_px)
 
 
 def measure(
@@ -220,7 +221,8 @@ def measure(
                                    area_ratios=(MIN_AREA_RATIO / spread, MAX_AREA_RATIO * spread))
     check_blob_count(det, plate.n_holes)
     ids, failed, gid = _identify(det, plate, x_axis_px)
-    options = image_edge_options(image, det.blobs, detector, t, edge_options)
+    notes: list[str] = []
+    options = image_edge_options(image, det.blobs, detector, t, edge_options, notes=notes)
     out = []
     for blob, hole in zip(det.blobs, ids):
         if hole is None:
@@ -247,7 +249,7 @@ def measure(
     if failures is not None:
         failures.extend(failed)
     order = {k: i for i, k in enumerate(plate.labels)}
-    return Measurements(sorted(out, key=lambda m: order.get(m.hole, -1)), failed, det, gid)
+    return Measurements(sorted(out, key=lambda m: order.get(m.hole, -1)), failed, det, gid, notes)
 
 
 def _radius(plate, hole) -> float:
@@ -296,19 +298,23 @@ def _choose_thick(out, flags, image, K, coeffs, t, detector, options, failed) ->
 def _with_covariance(m: Measurement, K, r, failures) -> Measurement:
     """Attach the pose covariance; on a thin plate the t = 0 pose model's at
     the selected circle (the closed form on the geometric ellipse fit: its
-    maximum-likelihood estimate, :func:`estimate.thick.pose.two_rim_fit_at`)."""
+    maximum-likelihood estimate, :func:`estimate.thick.pose.two_rim_fit_at`).
+    Without a selected pose, or where the covariance fails, it stays None
+    and the hole's ``notes`` say why."""
     two = m.two_rim
-    if two is None and m.selected is not None and np.isfinite(m.sigma_px):
+    if m.selected is None:
+        return replace(m, notes=m.notes + ("covariance undetermined: no selected pose (one thin hole cannot "
+                                           "choose its branch)",))
+    if two is None:
         try:
             two = two_rim_fit_at(m.edges_undistorted, K, r, 0.0, m.selected, sigma_px=m.sigma_px)
         except EstimateError as exc:
             failures.append(MeasureFailure(m.blob, f"covariance: {type(exc).__name__}: {exc}"))
-            return m
-        cc, nc = pose_covariance(two, m, K)
-        return replace(m, center_cov_mm2=cc, normal_cov=nc)
-    if two is None:
-        return m
+            return replace(m, notes=m.notes + (f"covariance undetermined: {type(exc).__name__}: {exc}",))
     cc, nc = pose_covariance(two, m, K)
+    if not (np.all(np.isfinite(cc)) and np.all(np.isfinite(nc))):
+        failures.append(MeasureFailure(m.blob, "covariance: not finite"))
+        return replace(m, notes=m.notes + ("covariance undetermined: the first-order covariance is not finite",))
     return replace(m, center_cov_mm2=cc, normal_cov=nc)
 
 
@@ -319,21 +325,26 @@ def plate_normal(measurements) -> PlateNormal:
     equal weights where unavailable); the holes' errors are independent, so
     its variance is ``1 / sum(1 / var_i)``.
 
+    Holes whose covariance is undetermined (``normal_cov`` None) are left
+    out: their weight is unknown.
+
     Raises
     ------
     InsufficientDataError
-        No measurement has a selected circle.
+        No measurement has a selected circle with a positive covariance.
     """
     ms = [m for m in measurements if m.selected is not None and m.rejected is None]
     if not ms:
         raise InsufficientDataError("no measurement has a selected, unrejected pose")
+    var = np.array([np.trace(m.normal_cov) if m.normal_cov is not None else np.nan for m in ms])
+    ok = np.isfinite(var) & (var > 0)
+    if not np.any(ok):
+        raise InsufficientDataError(f"none of the {len(ms)} selected holes has a positive normal covariance")
+    ms, w = [m for m, k in zip(ms, ok) if k], 1.0 / var[ok]
     normals = np.array([m.selected.normal for m in ms])
-    var = np.array([np.trace(m.normal_cov) for m in ms])
-    w = 1.0 / var if np.all(np.isfinite(var) & (var > 0)) else np.ones(len(ms))
     n = (w[:, None] * normals).sum(0)
     n /= np.linalg.norm(n)
-    sigma = float(np.rad2deg(np.sqrt(1.0 / w.sum()))) if np.all(np.isfinite(var)) else float("nan")
-    return PlateNormal(n, sigma, len(ms))
+    return PlateNormal(n, float(np.rad2deg(np.sqrt(1.0 / w.sum()))), len(ms))
 
 
 __all__ = ["measure", "plate_normal", "pose_covariance", "joint_pose_covariance"]

@@ -26,6 +26,7 @@ Pixels and frames: ``docs/conventions.md``.
 
 from __future__ import annotations
 
+import warnings
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -35,7 +36,7 @@ from ..edges.gradient.detector import estimate_blur_px
 from ..edges.image import checked_image
 from ..edges.options import DetectorOptions, GradientOptions, MomentOptions, detector_options
 from ..edges.points import EdgePoints
-from ..errors import DegenerateConicError, EstimateError
+from ..errors import DegenerateConicError, EdgeOptionsWarning, EstimateError
 from ..forward.distortion import distort_pixels, undistort_pixels
 from ..forward.geometry import Circle
 from ..forward.conic import Conic
@@ -55,14 +56,17 @@ RIM_SAMPLES = 720
 
 
 def image_edge_options(image: np.ndarray, blobs: Sequence, detector: str, thickness_mm: float,
-                 given: "DetectorOptions | Mapping | None" = None) -> DetectorOptions:
+                       given: "DetectorOptions | Mapping | None" = None, *,
+                       notes: list | None = None) -> DetectorOptions:
     """The edge detector's options for one image (module docstring).
 
     ``given`` options (a dict, or None) override the defaults: for the moment
     detector ``blur_px`` is measured on ``blobs`` unless given, and
     ``local_outside`` is ``thickness_mm > 0`` unless given. Options given as
     a :class:`estimate.MomentOptions` / :class:`estimate.GradientOptions`
-    are taken as they are.
+    are taken as they are. Where the blur could be measured on no blob the
+    detector assumes none (``blur_px = 0``) and says so: a sentence appended
+    to ``notes`` (a list) when given, else an :class:`estimate.EdgeOptionsWarning`.
     """
     if isinstance(given, (MomentOptions, GradientOptions)):
         return detector_options(detector, given)
@@ -70,14 +74,22 @@ def image_edge_options(image: np.ndarray, blobs: Sequence, detector: str, thickn
     if detector == "moment":
         options.setdefault("local_outside", thickness_mm > 0)
         if "blur_px" not in options:
-            blurs = []
+            blurs, why = [], []
             img = checked_image(image)  # validated once for the holes' detections
             for b in blobs[:BLUR_HOLES]:
                 try:
                     blurs.append(estimate_blur_px(img, b))
-                except EstimateError:
+                except EstimateError as exc:
+                    why.append(f"{type(exc).__name__}: {exc}")
                     continue
             options["blur_px"] = float(np.median(blurs)) if blurs else 0.0
+            if not blurs:
+                note = (f"blur_px = 0 assumed: the edge blur could be measured on none of {len(why)} holes"
+                        + (f" ({why[0]})" if why else ""))
+                if notes is None:
+                    warnings.warn(note, EdgeOptionsWarning, stacklevel=2)
+                else:
+                    notes.append(note)
     return detector_options(detector, options)
 
 

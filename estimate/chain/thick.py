@@ -18,7 +18,7 @@ from ..forward.geometry import Circle
 from ..solver.coplanar import select_coplanar
 from ..thick.pose import TwoRimFit, fit_two_rim_pose
 from .recipe import RIM_PASSES, corner_mask, pinhole_rims, rim_images, support_radius_px, undistort_edges
-from .results import MeasureFailure, Measurement, effective_sigma_px
+from .results import MeasureFailure, Measurement, effective_sigma_px, with_sigma
 
 
 def distorted_rims(two: TwoRimFit, K: np.ndarray, coeffs: np.ndarray) -> RimPair:
@@ -66,7 +66,7 @@ def refine_with_rims(m, image, K, coeffs, r, t, detector, options, start: Circle
     free of the first pass's curvature and wall biases."""
     radius_px = support_radius_px(detector, options)
     edges, und = m.edges, m.edges_undistorted
-    sigma = m.sigma_px if np.isfinite(m.sigma_px) else None  # noise-free: the residual's
+    sigma = m.sigma_px if m.sigma_source == "detector" else None  # noise-free: the residual's
     if m.two_rim is not None and start is m.two_rim.front:
         # The first pass's fit is already the optimum from this start: a refit
         # only repeats it (two of a hole's ten fits).
@@ -78,8 +78,8 @@ def refine_with_rims(m, image, K, coeffs, r, t, detector, options, start: Circle
         und = undistort_edges(edges, K, coeffs)
         sigma = effective_sigma_px(edges)
         two, used = thick_pose(und, K, r, t, sigma, radius_px, two.front)
-    return replace(m, edges=edges, edges_undistorted=und, selected=two.front, two_rim=two, used=used,
-                   sigma_px=sigma if sigma else np.nan)
+    return with_sigma(replace(m, edges=edges, edges_undistorted=und, selected=two.front, two_rim=two, used=used),
+                      sigma, two.rms_px)
 
 
 def _branch_pairs(ms: list[Measurement]) -> list[tuple[Circle, Circle]]:
