@@ -62,7 +62,8 @@ def view_report(cal: Calibration) -> str:
     """Per image, plain text: the residual table (used views, RMS px; the
     left-out ones with their reasons, ``Calibration.residual_table``), then
     each used view's grid orientation (the image direction taken as the
-    plate's +x and the hint's angle to it, ``estimate.GridOrientation``)."""
+    plate's +x and the hint's angle to it, ``estimate.GridOrientation``),
+    then the fallbacks taken (``info["notes"]``), one per line."""
     lines = [cal.residual_table()]
     ident = cal.info.get("identification", {})
     if ident:
@@ -71,6 +72,7 @@ def view_report(cal: Calibration) -> str:
             x = o["x_axis_px"]
             lines.append(f"{name:<24} +x ({x[0]:+.2f}, {x[1]:+.2f}), {o['hint_angle_deg']:.0f} deg from the hint, "
                          f"axes by {o['axes_from']}, {o['labellings']} labellings")
+    lines += [f"note: {n}" for n in cal.info.get("notes", [])]  # the fallbacks taken, shown
     return "\n".join(lines)
 
 

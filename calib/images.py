@@ -96,6 +96,10 @@ class DetectedView:
     #: The grid identification (``estimate.GridIdentification``: its
     #: ``orientation`` says how the plate frame was laid on the image).
     identification: Any = None
+    #: The fallbacks taken for this image, one sentence each (e.g. an edge
+    #: blur measured on no hole: ``blur_px = 0`` assumed); the calibration
+    #: keeps them in ``info["notes"]``.
+    notes: tuple[str, ...] = ()
 
 
 def detect_view(
@@ -122,12 +126,14 @@ def detect_view(
         raise UnidentifiedHolesError(
             f"{name}: fewer rows or columns of holes than the plate's {plate.rows} x {plate.cols} are visible; which hole is which is ambiguous"
         )
+    notes: list[str] = []
     try:
-        options = estimate.image_edge_options(img, det.blobs, edge_method, plate.thickness_mm, edge_options)
+        options = estimate.image_edge_options(img, det.blobs, edge_method, plate.thickness_mm, edge_options,
+                                              notes=notes)
     except estimate.InvalidInputError as exc:
         raise InvalidCalibInputError(f"{name}: bad edge options: {exc}") from exc
     blobs = {(int(r), int(c)): b for b, (r, c) in zip(det.blobs, np.asarray(gid.ids)) if r >= 0}
-    return DetectedView(img, blobs, options, name, gid)
+    return DetectedView(img, blobs, options, name, gid, tuple(notes))
 
 
 def edge_view(det: DetectedView, edge_method: str = "moment", rims: dict | None = None, arcs: str = "front") -> View:
@@ -381,6 +387,7 @@ def calibrate_detected(
                 for d, rv, tv in zip(dets, cal.rvecs, cal.tvecs)]
         history[-1]["rims_moved_px"] = max(_rims_moved_px(a, b) for a, b in zip(used_rims, rims))
     cal.info["rim_passes"] = history
+    cal.info["notes"] = [f"{d.name}: {n}" for d in dets for n in d.notes]
     cal.info["edge_method"] = edge_method
     cal.info["arcs"] = arcs if len(history) > 1 else "all (no rim pass)"
     cal.info["seconds"] = {**{f"{k}_cpu": v for k, v in clock.items()}}

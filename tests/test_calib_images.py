@@ -52,6 +52,7 @@ def test_cli_calibrate_writes_json_and_yaml(tmp_path, capsys):
     s, _, images = _image_set()
     paths = []
     blank = np.full_like(images[0], 0.05)
+    blank[99:141, 199:261] = 0.5  # a grey rim: a two-level image is refused as binary before any blob is looked at
     blank[100:140, 200:260] = 0.9  # one bright blob: no grid
     for i, img in enumerate([images[1], blank, images[2]]):  # two views suffice for k1k2 and keep the test short
         p = tmp_path / f"v{i}.png"

@@ -246,7 +246,7 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
         idx = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in use])
         plate = plate_pose([holes[i].id for i in use], tgt, values[idx], budget.total[np.ix_(idx, idx)],
                            _lever_mm(tgt))
-    notes = _notes(params, holes, offset, calibration_term, plate, scale)
+    notes = chain_notes(ms) + _notes(params, holes, offset, calibration_term, plate, scale)
     settings = {"x_axis_px": [float(v) for v in x_axis_px], "detector": detector,
                 "edge_offset": None if offset is None else offset.to_dict(), "calibration_term": calibration_term,
                 "posterior": posterior, "prior_normal": None if prior_normal is None else list(prior_normal),
@@ -254,6 +254,15 @@ def measure_image(image, calibration, target, *, x_axis_px: Sequence[float] = (1
                 "calibration_parameters": list(params.names), "edge_check": edge_check,
                 "edge_consistency": scale.to_dict()}
     return MeasureResult(holes, plate, _rejected_blobs(ms, tgt), notes, params.camera, budget, ms, settings)
+
+
+def chain_notes(ms) -> list[str]:
+    """The measuring chain's fallbacks (``estimate.Measurements.notes``, each
+    hole's ``notes``), one sentence each; a hole's undetermined branch is
+    left out (both branches are then reported, with their own covariances)."""
+    own = [f"hole {m.hole}: {n}" for m in ms for n in m.notes
+           if not n.startswith("covariance undetermined: no selected pose")]
+    return [f"chain: {n}" for n in getattr(ms, "notes", [])] + own
 
 
 def _notes(params, holes, offset, calibration_term, plate, scale) -> list[str]:
@@ -283,4 +292,4 @@ def _notes(params, holes, offset, calibration_term, plate, scale) -> list[str]:
     return notes
 
 
-__all__ = ["measure_image", "BRANCH_NOTE"]
+__all__ = ["measure_image", "chain_notes", "BRANCH_NOTE"]

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import MeasureInputError
-from .api import measure_image
+from .api import chain_notes, measure_image
 from .files import write_outputs
 from .inputs import camera_parameters, read_image, read_target
 from .result import MeasureResult
@@ -64,6 +64,8 @@ def run_measure(images: Sequence[Path], calib_path: Path, target_path: Path, out
         paths += write_outputs(result, img, target, out, Path(p).stem, overlay=overlay, image_path=Path(p),
                                calibration_path=Path(calib_path), target_path=Path(target_path))
         echo(summary_line(Path(p).name, result))
+        for note in chain_notes(result.measurements):  # a fallback is shown, not only written
+            echo(f"  note: {note}")
     return paths
 
 
