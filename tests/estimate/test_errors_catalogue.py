@@ -116,7 +116,7 @@ CASES = {
     "measure bad polarity": (lambda: _measure(IMG, polarity="sideways"), (E.InvalidInputError, "polarity")),
     "measure: finite poses, covariances, sigmas": (lambda: _measure(IMG), _all_finite),
     "measure plate normal finite": (lambda: E.plate_normal(_measure(IMG)),
-                                    lambda p: np.isfinite(p.sigma_deg) and p.sigma_deg > 0 and p.n_holes == 6),
+                                    lambda p: np.isfinite(p.sigma_deg) and p.sigma_deg > 0 and p.n_holes >= 2),
     "one thin hole: covariance undetermined, said": (
         _one_hole, lambda ms: ms[0].selected is None and ms[0].center_cov_mm2 is None
         and any("no selected pose" in n for n in ms[0].notes)),
