@@ -1,0 +1,104 @@
+"""The catalogue of bad input to :mod:`calib`: every case raises a typed
+``calib.CalibError`` whose message names the file or field (never a bare
+ValueError / KeyError / JSONDecodeError / UnicodeDecodeError /
+FileNotFoundError, never a NaN camera loaded silently), or records its
+fallback (``info["notes"]``)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import re
+
+import numpy as np
+import pytest
+
+import calib
+
+NAMES = ["fx", "fy", "cx", "cy", "k1", "k2", "r0x", "r0y", "r0z", "t0x", "t0y", "t0z"]
+
+
+def _calibration() -> calib.Calibration:
+    cov = np.diag(np.full(12, 1e-4))
+    return calib.Calibration(
+        K=np.array([[950.25, 0.0, 160.1], [0.0, 949.75, 119.3], [0.0, 0.0, 1.0]]),
+        dist_coeffs=np.array([-0.121, 0.05, 0.0, 0.0, 0.0]), image_size=(320, 240),
+        rvecs=np.array([[3.0, 0.1, -0.2]]), tvecs=np.array([[-90.0, 70.0, 800.0]]), model="k1k2",
+        method="conics", parameter_names=list(NAMES), covariance=cov, per_view_rms_px=np.array([0.02]),
+        rms_px=0.02, view_names=["v0"], view_groups=[0], residual_sigma_px=1.1)
+
+
+def _saved(tmp_path, edit=None, raw=None):
+    p = tmp_path / "c.json"
+    _calibration().save(p)
+    if raw is not None:
+        p.write_bytes(raw(p.read_bytes()))
+    if edit is not None:
+        d = json.loads(p.read_text())
+        edit(d)
+        p.write_text(json.dumps(d))
+    return p
+
+
+def _set(path, value):
+    def edit(d):
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+    return edit
+
+
+def _edit_K(value):
+    return _set(["camera_matrix"], value)
+
+
+def _drop(key):
+    def edit(d):
+        d.pop(key)
+    return edit
+
+
+def _load(tmp_path, **kw):
+    return calib.Calibration.load(_saved(tmp_path, **kw))
+
+
+def _no_blob_notes(tmp_path):
+    # the calibration records the blur fallback of its images and prints it
+    cal = _calibration()
+    cal.info["notes"] = ["v0: blur_px = 0 assumed: the edge blur could be measured on none of 5 holes"]
+    return importlib.import_module("calib.cli").view_report(cal)
+
+
+CASES = {
+    "load a missing file": (lambda p: calib.Calibration.load(p / "none.json"), (calib.CalibError, "does not exist")),
+    "load a truncated file": (lambda p: _load(p, raw=lambda b: b[: len(b) // 2]), (calib.CalibError, "JSON")),
+    "load a binary file": (lambda p: _load(p, raw=lambda b: b"\xff\xfe\x00" + b), (calib.CalibError, "JSON")),
+    "load an empty file": (lambda p: _load(p, raw=lambda b: b""), (calib.CalibError, "JSON")),
+    "load a JSON list": (lambda p: _load(p, raw=lambda b: b"[1, 2]"), (calib.CalibError, "neither")),
+    "load a missing key": (lambda p: _load(p, edit=_drop("rms_px")), (calib.CalibError, "missing")),
+    "load a NaN K": (lambda p: _load(p, edit=_edit_K([[float("nan"), 0, 1], [0, 1, 1], [0, 0, 1]])),
+                     (calib.CalibError, "camera")),
+    "load a 2x2 K": (lambda p: _load(p, edit=_edit_K([[950.0, 0.0], [0.0, 950.0]])), (calib.CalibError, "camera")),
+    "load a K of text": (lambda p: _load(p, edit=_edit_K("wide")), (calib.CalibError, "camera")),
+    "load a folder": (lambda p: calib.Calibration.load(p), (calib.CalibError, "")),
+    "Plate rows='two' read by calib": (lambda p: calib.as_plate({"rows": "two"}), (calib.CalibError, "rows")),
+    "calibrate no views": (lambda p: calib.calibrate_from_edges([], calib.Plate()), (calib.TooFewViewsError, "no views")),
+    "calibrate images of two sizes": (lambda p: calib.calibrate_images([np.zeros((48, 64)), np.zeros((49, 64))],
+                                                                      calib.Plate()),
+                                      (calib.ImageSizeMismatchError, "different sizes")),
+    "calibrate bool images": (lambda p: calib.calibrate_images([np.zeros((48, 64), bool)] * 3, calib.Plate()),
+                              (calib.CalibError, "boolean")),
+    "blur fallback shown in the report": (lambda p: _no_blob_notes(p), lambda text: "note: v0: blur_px = 0" in text),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
+def test_calib_error_catalogue(tmp_path, case):
+    call, expected = CASES[case]
+    if isinstance(expected, tuple):
+        error, fragment = expected
+        with pytest.raises(error, match=re.escape(fragment)):
+            call(tmp_path)
+    else:
+        assert expected(call(tmp_path)), case
