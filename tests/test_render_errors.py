@@ -175,3 +175,16 @@ def test_frame_load_errors(tmp_path, saved_frame, case):
 def test_render_from_a_missing_sidecar(tmp_path):
     with pytest.raises(render.FrameIOError, match="truth.json: missing"):
         render.render_from_sidecar(tmp_path)
+
+
+def test_frame_save_on_a_full_disk_leaves_nothing(tmp_path, saved_frame, monkeypatch):
+    # the disk fills while the sidecar (the last file) is written: the images are already there
+    frame = render.Frame.load(saved_frame)
+
+    def full(self, *a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(type(tmp_path), "write_text", full)
+    with pytest.raises(render.FrameIOError, match="No space left on device"):
+        frame.save(tmp_path / "new")
+    assert list(tmp_path.iterdir()) == []  # neither the frame folder nor its partial temporary one
