@@ -498,6 +498,8 @@ def load_calibration(path: str | Path) -> Calibration:
     FileStorage file (:func:`load_opencv_yaml`). Raises
     :class:`InvalidCalibInputError` for a missing, unreadable or invalid file."""
     p = Path(path)
+    if p.is_dir():
+        raise InvalidCalibInputError(f"calibration file {p} is a folder, not a file")
     if not p.is_file():
         raise InvalidCalibInputError(f"calibration file {p} does not exist")
     try:

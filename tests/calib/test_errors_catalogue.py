@@ -81,7 +81,7 @@ CASES = {
                      (calib.CalibError, "camera")),
     "load a 2x2 K": (lambda p: _load(p, edit=_edit_K([[950.0, 0.0], [0.0, 950.0]])), (calib.CalibError, "camera")),
     "load a K of text": (lambda p: _load(p, edit=_edit_K("wide")), (calib.CalibError, "camera")),
-    "load a folder": (lambda p: calib.Calibration.load(p), (calib.CalibError, "")),
+    "load a folder": (lambda p: calib.Calibration.load(p), (calib.CalibError, "is a folder")),
     "Plate rows='two' read by calib": (lambda p: calib.as_plate({"rows": "two"}), (calib.CalibError, "rows")),
     "calibrate no views": (lambda p: calib.calibrate_from_edges([], calib.Plate()), (calib.TooFewViewsError, "no views")),
     "calibrate images of two sizes": (lambda p: calib.calibrate_images([np.zeros((48, 64)), np.zeros((49, 64))],

@@ -156,7 +156,7 @@ CASES = {
     "Camera 2x2 K": (lambda: E.Camera(np.eye(2)), (E.InvalidInputError, "K")),
     "Camera NaN K": (lambda: E.Camera(np.where(np.eye(3) > 0, np.nan, 0)), (E.InvalidInputError, "NaN")),
     "circle_pose of a hyperbola": (lambda: E.circle_pose(E.Conic.from_coefficients(1, 0, -1, 0, 0, -100), K, 5.0),
-                                   (E.DegenerateConicError, "")),
+                                   (E.DegenerateConicError, "hyperbola")),
 }
 
 
