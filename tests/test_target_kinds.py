@@ -66,7 +66,8 @@ def test_a_grid_file_and_the_old_specs_read_as_a_grid(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ('[target]\nkind = "spheres"\n', "unknown target kind"),
+    ('[target]\nkind = "spheres"\n', "needs its balls"),
+    ('[target]\nkind = "cones"\n', "unknown target kind"),
     ('[target]\nkind = "circles"\n', "needs its circles"),
     ('[target]\nkind = "circles"\n[[target.circle]]\nid = 1\nx_mm = 0\ny_mm = 0\n', "radius_mm"),
     ('[target]\nkind = "circles"\n[[target.circle]]\nid = 1\nx_mm = 0\ny_mm = 0\nradius_mm = 1\nz_mm = 2\n', "z_mm"),

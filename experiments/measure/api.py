@@ -263,7 +263,7 @@ def chain_notes(ms) -> list[str]:
     """The measuring chain's fallbacks (``estimate.Measurements.notes``, each
     hole's ``notes``), one sentence each; a hole's undetermined branch is
     left out (both branches are then reported, with their own covariances)."""
-    own = [f"hole {m.hole}: {n}" for m in ms for n in m.notes
+    own = [f"hole {m.hole}: {n}" for m in ms for n in getattr(m, "notes", ())  # balls have none
            if not n.startswith("covariance undetermined: no selected pose")]
     return [f"chain: {n}" for n in getattr(ms, "notes", [])] + own
 
