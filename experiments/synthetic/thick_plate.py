@@ -1,6 +1,9 @@
 """The paper's thick-plate geometry for the two-rim tests and bench: 25 mm
 holes (r = 12.5 mm) in a 6 mm plate at about 864 mm, fx = fy = 1900 px,
-640 x 480 image; tilt = angle between the plate normal and -z."""
+640 x 480 image; tilt = angle between the plate normal and -z (camera frame,
+mm; see docs/conventions.md)."""
+
+from __future__ import annotations
 
 import numpy as np
 
@@ -9,6 +12,7 @@ from estimate import Circle
 RADIUS_MM = 12.5
 THICKNESS_MM = 6.0
 DEPTH_MM = 864.0
+#: The camera's intrinsics (px).
 K = np.array([[1900.0, 0.0, 320.0], [0.0, 1900.0, 240.0], [0.0, 0.0, 1.0]])
 WIDTH, HEIGHT = 640, 480
 #: Centres are drawn this far from the image border so that a 27 px hole stays inside.
@@ -34,8 +38,10 @@ def random_hole(rng: np.random.Generator, tilt_deg: float) -> Circle:
 
 
 def normal_error_deg(a: Circle, b: Circle) -> float:
+    """Angle (deg) between two circles' normals."""
     return float(np.rad2deg(np.arccos(np.clip(a.normal @ b.normal, -1.0, 1.0))))
 
 
 def center_error_mm(a: Circle, b: Circle) -> float:
+    """Distance (mm) between two circles' centres."""
     return float(np.linalg.norm(a.center - b.center))

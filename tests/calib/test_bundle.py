@@ -16,7 +16,7 @@ from calib.bundle import STATIONARY_RTOL, BundleProblem, gauss_newton_promise, r
 from calib.initial import initial_calibration
 from calib.views import flatten_views
 
-from _calib_helpers import camera_errors
+from tests.support.calib_sets import camera_errors
 
 
 def _stage_views(thickness_mm: float = 6.0):

@@ -16,7 +16,7 @@ import pytest
 import calib
 from calib import default_camera, rodrigues, rotation_angle_deg, synthetic_views
 
-from _calib_helpers import calibrated, camera_errors, small_set
+from tests.support.calib_sets import calibrated, camera_errors, small_set
 
 
 @pytest.mark.parametrize("thickness", [0.0, 6.0])

@@ -9,7 +9,7 @@ import calib
 import estimate
 from calib import default_camera, synthetic_views
 
-from _calib_helpers import small_set
+from tests.support.calib_sets import small_set
 
 
 def test_too_few_views():

@@ -14,8 +14,8 @@ import numpy as np
 import calib
 from calib import rodrigues, rotation_angle_deg, synthetic_set
 
-from _calib_helpers import camera_errors
-from _calib_raster import raster_plate
+from tests.support.calib_sets import camera_errors
+from tests.support.calib_raster import raster_plate
 
 
 @functools.lru_cache(maxsize=None)

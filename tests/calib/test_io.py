@@ -11,7 +11,7 @@ import pytest
 import calib
 import estimate
 
-from _calib_helpers import calibrated
+from tests.support.calib_sets import calibrated
 
 
 def test_json_round_trip_is_exact(tmp_path):

@@ -12,7 +12,7 @@ from calib.bundle import BundleProblem
 from calib.views import flatten_views
 from estimate import distort_normalized, distort_pixels, distortion_jacobian, undistort_pixels
 
-from _calib_helpers import small_set
+from tests.support.calib_sets import small_set
 
 
 def test_distortion_matches_opencv_and_inverts():

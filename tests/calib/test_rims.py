@@ -15,8 +15,8 @@ from calib import calibrate_detected, detect_views, front_arc_mask, predicted_ri
 from calib.covariance import correlated_information, parameter_covariance, window_correlation
 from estimate import aperture_arcs, corner_mask
 
-from _calib_helpers import camera_errors
-from _calib_raster import raster_plate
+from tests.support.calib_sets import camera_errors
+from tests.support.calib_raster import raster_plate
 
 
 def _scene(thickness_mm: float, tilt_deg: float = 40.0):

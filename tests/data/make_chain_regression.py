@@ -1,26 +1,25 @@
 """Writes tests/data/chain_regression.npz: small rendered frames and the poses
 the measuring chain gave on them before its compiled kernels (commit
 b19e7cf, the chain of scipy's least_squares and numpy detectors), for
-tests/test_chain_regression.py.
+tests/estimate/test_chain_regression.py.
 
-Frames: ``tests/_measure_helpers.small_plate_scene`` (2 x 3 holes, 160 x 120
+Frames: ``tests.support.measure.small_plate_scene`` (2 x 3 holes, 160 x 120
 px, fx 1000 px, k1 -0.15, ccd_1990) at 16 spp, seed 5: the thin plate at 20
 deg and the 6 mm plate at 20 and 45 deg. The images are stored (not
 re-rendered), so the test depends on the chain only.
 
-Run: PYTHONPATH=<tree of that commit> python tests/data/make_chain_regression.py OUT.npz
+Run, from the repository root (the packages from that tree, ``tests.support``
+from this one):
+PYTHONPATH=<tree of that commit>:. python tests/data/make_chain_regression.py OUT.npz
 """
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import render  # noqa: E402
-from estimate import measure  # noqa: E402
-from _measure_helpers import chain_models, small_plate_scene  # noqa: E402
+import render
+from estimate import measure
+from tests.support.measure import chain_models, small_plate_scene
 
 FRAMES = [(0.0, 20.0), (6.0, 20.0), (6.0, 45.0)]
 DETECTORS = ("moment", "gradient")

@@ -19,7 +19,7 @@ import pytest
 
 from estimate import Camera, Target, measure
 
-DATA = np.load(Path(__file__).parent / "data" / "chain_regression.npz")
+DATA = np.load(Path(__file__).parents[1] / "data" / "chain_regression.npz")
 FRAMES = sorted({k.split("_")[0] for k in DATA.files})
 #: Largest move of a pose allowed, in its own standard deviations.
 MAX_SIGMAS = 0.02

@@ -12,6 +12,9 @@ from estimate.edges.geometry import ellipse_local_geometry
 from estimate.edges.moment.area import model_area, model_area_blurred, pixel_disc_area, window_ellipse_area
 from estimate.edges.moment.band import band_area, pixel_coverages
 
+from tests.support.rim_images import K as RIM_K
+from tests.support.rim_images import lit_wall_image, rims_at
+
 LO, HI = 0.1, 0.9
 CU, CV = 50.3, 48.2
 
@@ -123,14 +126,12 @@ def test_band_blurred_disc():
 
 
 def test_band_thick_plate_keeps_the_wall_windows_square():
-    # A 6 mm plate's hole at 30 deg (tests/test_edges_rims.py's geometry):
+    # A 6 mm plate's hole at 30 deg (tests/support/rim_images.py's geometry):
     # the back-rim windows on the lit-wall model are the square's, bit for
     # bit; the front-rim arc's band points lie on the front rim.
-    import test_edges_rims as rims_case
-
-    front, rims = rims_case._rims_at(30.0)
-    img = rims_case._lit_wall_image(rims)
-    coarse = project_circle(Circle(front.center - 3.0 * front.normal, front.normal, 12.0), rims_case.K)
+    front, rims = rims_at(30.0)
+    img = lit_wall_image(rims)
+    coarse = project_circle(Circle(front.center - 3.0 * front.normal, front.normal, 12.0), RIM_K)
     opts = dict(method="moment", rims=rims, local_outside=True)
     sq = subpixel_edges(img, coarse, **opts)
     band = subpixel_edges(img, coarse, window="band", **opts)

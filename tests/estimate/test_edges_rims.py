@@ -14,7 +14,8 @@ from estimate import Circle, InvalidInputError
 from estimate import RimPair, project_circle, split_rims, subpixel_edges, visible_aperture
 from estimate.edges.geometry import aperture_local_geometry
 
-K = np.array([[1900.0, 0, 60.0], [0, 1900.0, 60.0], [0, 0, 1]])
+from tests.support.rim_images import K, lit_wall_image, rims_at
+
 TILT = np.deg2rad(30.0)
 FRONT = Circle(np.array([0.0, 0.0, 864.0]), np.array([0.0, np.sin(TILT), -np.cos(TILT)]), 12.5)
 BACK = Circle(FRONT.center - 6.0 * FRONT.normal, FRONT.normal, 12.5)
@@ -84,42 +85,6 @@ def test_rims_must_be_a_rim_pair(image):
         subpixel_edges(image, RIMS.front, method="gradient", rims="front")
 
 
-# A lit wall: the crescent between the back-rim arc and the front rim at a
-# level of its own that grows towards the back rim (by 15 % across it, as
-# rendered: the wall there sees more of the back light) and along v (by
-# ~30 % across the hole), on a face that is not black. Levels in units of
-# the light through the hole.
-FACE, WALL, WALL_SLOPE_V = 0.03, 0.08, 0.0005
-
-
-def _rims_at(tilt_deg):
-    tilt = np.deg2rad(tilt_deg)
-    front = Circle(np.array([0.0, 0.0, 864.0]), np.array([0.0, np.sin(tilt), -np.cos(tilt)]), 12.5)
-    back = Circle(front.center - 6.0 * front.normal, front.normal, 12.5)
-    return front, RimPair(project_circle(front, K), project_circle(back, K))
-
-
-def _lit_wall_image(rims, n=120, sub=20):
-    """Supersampled over the front rim's bounding box (the face elsewhere)."""
-    e = rims.front.to_ellipse()
-    u0, u1 = int(e.cu - e.a - 2), int(e.cu + e.a + 3)
-    v0, v1 = int(e.cv - e.a - 2), int(e.cv + e.a + 3)
-    s = (np.arange(sub) + 0.5) / sub - 0.5
-    v, u = np.mgrid[v0:v1, u0:u1]
-    shape = v.shape + (sub, sub)
-    uu = np.broadcast_to(u[..., None, None] + s[None, None, None, :], shape).ravel()
-    vv = np.broadcast_to(v[..., None, None] + s[None, None, :, None], shape).ravel()
-    h = np.column_stack([uu, vv, np.ones_like(uu)])
-    f_front, f_back = (np.einsum("ij,jk,ik->i", h, c.matrix, h) for c in rims)
-    # Across the crescent: from the front rim (0) to the back rim (1), by the
-    # rims' normalised conic values (monotone across it).
-    across = -f_front / np.maximum(-f_front + f_back, 1e-300)
-    wall = WALL * (0.92 + 0.15 * across) + WALL_SLOPE_V * (vv - 60)
-    val = np.where((f_front <= 0) & (f_back <= 0), 1.0, np.where(f_front <= 0, wall, FACE))
-    img = np.full((n, n), FACE)
-    img[v0:v1, u0:u1] = val.reshape(v.shape + (sub * sub,)).mean(axis=2)
-    return img
-
 
 def _aperture_errors(xy, rims, corner_clearance_px):
     sp = split_rims(xy, *rims, corner_margin_px=0.0)
@@ -141,8 +106,8 @@ def test_moment_wall_model_leaves_no_back_rim_bias(tilt_deg):
     # pixels that estimate its level); RMS <= 0.0036. The tolerance is the
     # depth floor's scale: 1 mm of depth is ~0.03 px of mean edge offset on
     # these holes, 0.004 px is 0.13 mm against the floor's 0.3 mm.
-    front, rims = _rims_at(tilt_deg)
-    img = _lit_wall_image(rims)
+    front, rims = rims_at(tilt_deg)
+    img = lit_wall_image(rims)
     coarse = project_circle(Circle(front.center - 3.0 * front.normal, front.normal, 12.0), K)
     e = subpixel_edges(img, coarse, method="moment", rims=rims, local_outside=True)
     err, lab = _aperture_errors(e.xy, rims, 6.5)

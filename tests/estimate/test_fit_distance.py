@@ -5,7 +5,7 @@ import pytest
 
 from estimate import Conic, DegenerateConicError, InvalidInputError
 from estimate import ellipse_distance
-from _fit_helpers import ECCENTRIC, GENERIC
+from tests.support.ellipses import ECCENTRIC, GENERIC
 
 
 def _offset_points(e, t, d):

@@ -13,7 +13,7 @@ from estimate import (
     kanatani_error,
     kcr_rms,
 )
-from _fit_helpers import ECCENTRIC, GENERIC, ellipse_points, param_error_px
+from tests.support.ellipses import ECCENTRIC, GENERIC, ellipse_points, param_error_px
 
 METHODS = ["geometric", "hyper", "algebraic"]
 

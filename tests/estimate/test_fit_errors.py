@@ -6,7 +6,7 @@ import pytest
 from estimate import EstimateError, FitDidNotConvergeError, InsufficientDataError, InvalidInputError
 from estimate import fit_ellipse, kcr_bound
 from estimate import Conic
-from _fit_helpers import GENERIC, ellipse_points
+from tests.support.ellipses import GENERIC, ellipse_points
 
 P = ellipse_points(GENERIC, 30, 360.0)
 

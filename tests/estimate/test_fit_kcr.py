@@ -6,7 +6,7 @@ import pytest
 from estimate import Conic
 from estimate import conic_vector, ellipse_residuals_and_jacobian, kanatani_error, kcr_bound, kcr_centre_bound, kcr_rms
 from estimate.fit.kcr import centre_jacobian
-from _fit_helpers import ECCENTRIC, GENERIC, ellipse_points
+from tests.support.ellipses import ECCENTRIC, GENERIC, ellipse_points
 
 
 @pytest.mark.parametrize("e, arc", [(GENERIC, 360.0), (GENERIC, 120.0), (ECCENTRIC, 90.0)])

@@ -5,7 +5,7 @@ import pytest
 
 from estimate import Conic
 from estimate import ellipse_distance, fit_ellipse, kcr_centre_bound
-from _fit_helpers import GENERIC, ellipse_points, param_error_px
+from tests.support.ellipses import GENERIC, ellipse_points, param_error_px
 
 SIGMA, N_IN, N_OUT = 0.1, 80, 20  # 20 % of the 100 points are outliers
 

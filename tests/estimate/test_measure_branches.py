@@ -20,7 +20,7 @@ from estimate import measure, plate_normal
 from estimate.chain import measuring as measure_module
 from estimate.chain.thick import thick_pose
 from estimate.edges.moment.area import area_ratio as _area_ratio
-from _measure_helpers import chain_models, small_plate_scene
+from tests.support.measure import chain_models, small_plate_scene
 
 
 def _scene():

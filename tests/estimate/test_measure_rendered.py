@@ -11,7 +11,7 @@ from scipy.spatial import cKDTree
 
 import render
 from estimate import FeatureNotFoundError, ImageError, measure, plate_normal
-from _measure_helpers import chain_models, small_plate_scene
+from tests.support.measure import chain_models, small_plate_scene
 
 TILT = 20.0
 

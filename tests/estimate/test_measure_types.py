@@ -12,7 +12,7 @@ import estimate as E
 import render
 from estimate.chain import measuring
 
-from test_measure_chain import PITCH, RADIUS, K, plate_truth, render_analytic
+from tests.support.analytic_plate import PITCH, RADIUS, K, plate_truth, render_analytic
 
 
 def test_target_defaults_are_the_papers_plate_and_keep_the_old_field_order():

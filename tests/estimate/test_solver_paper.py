@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import estimate as E
-from _paper import (
+from tests.support.paper import (
     H_MOVE,
     K_SPHERE,
     PRINTED_ELLIPSE_1,

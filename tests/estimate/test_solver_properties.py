@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import estimate as E
-from _solver_helpers import best_branch_errors, random_circles, random_intrinsics, unit
+from tests.support.circles import best_branch_errors, random_circles, random_intrinsics, unit
 
 REL = 1e-9
 

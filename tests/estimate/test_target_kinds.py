@@ -11,39 +11,8 @@ import pytest
 import estimate as E
 from estimate.chain.detect import Blob
 
-from test_measure_chain import K, render_analytic
-
-CIRCLES_TOML = """
-[target]
-kind = "circles"
-thickness_mm = 0.0
-polarity = "bright"
-
-[[target.circle]]
-id = 1
-x_mm = 0.0
-y_mm = 0.0
-radius_mm = 3.0
-
-[[target.circle]]
-id = 2
-x_mm = 14.0
-y_mm = 2.0
-radius_mm = 2.0
-
-[[target.circle]]
-id = 3
-x_mm = 4.0
-y_mm = 11.0
-radius_mm = 4.0
-
-[[target.circle]]
-id = 4
-x_mm = 20.0
-y_mm = 14.0
-radius_mm = 2.5
-"""
-
+from tests.support.analytic_plate import K, render_analytic
+from tests.support.circle_target import CIRCLES_TOML, analytic_circles, target_pose
 
 def test_a_circles_file_reads_as_a_circle_target(tmp_path):
     (tmp_path / "t.toml").write_text(CIRCLES_TOML)
@@ -94,20 +63,12 @@ def _blobs(target, R, t, order):
     return [Blob(i, tuple(uv[k]), float(area[k]), (0, 0, 1, 1), None) for i, k in enumerate(order)]
 
 
-def _pose(tilt_deg, turn_deg):
-    a, b = np.deg2rad(tilt_deg), np.deg2rad(turn_deg)
-    flip = np.diag([1.0, -1.0, -1.0])  # target +z towards the camera, seen from its front
-    Rz = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
-    Rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
-    return Rx @ flip @ Rz
-
-
 @pytest.mark.parametrize("tilt, turn, drop", [(0, 0, 0), (35, 70, 0), (50, -120, 1), (20, 160, 2)])
 def test_layout_identification_of_an_asymmetric_mixed_radius_target(tilt, turn, drop):
     t = E.read_target({"target": {"kind": "circles", "circle": [
         {"id": k, "x_mm": x, "y_mm": y, "radius_mm": r}
         for k, (x, y, r) in enumerate([(0, 0, 3), (14, 2, 2), (4, 11, 4), (20, 14, 2.5), (-8, 9, 2), (9, -9, 3)])]}})
-    R = _pose(tilt, turn)
+    R = target_pose(tilt, turn)
     order = np.random.default_rng(tilt).permutation(6)
     blobs = _blobs(t, R, np.array([0, 0, 400.0]) - R @ t.layout_center_mm, order)[drop:]
     lay = E.identify_layout(blobs, t, x_axis_px=(R @ [1, 0, 0])[:2])
@@ -117,7 +78,7 @@ def test_layout_identification_of_an_asymmetric_mixed_radius_target(tilt, turn, 
 def test_a_symmetric_layout_takes_the_hint_and_says_so():
     t = E.CircleTarget([{"id": k, "x_mm": 10.0 * (k % 3), "y_mm": 10.0 * (k // 3), "radius_mm": 2.0}
                         for k in range(6)])
-    R = _pose(20, 0)
+    R = target_pose(20, 0)
     blobs = _blobs(t, R, np.array([0, 0, 300.0]) - R @ t.layout_center_mm, np.arange(6))
     right = E.identify_layout(blobs, t, x_axis_px=(1, 0))
     turned = E.identify_layout(blobs, t, x_axis_px=(-1, 0))
@@ -133,17 +94,10 @@ def test_more_blobs_than_circles_is_a_wrong_target():
         E.identify_layout(blobs, t)
 
 
-def _analytic_circles(target, tilt_deg, turn_deg, z=400.0):
-    R = _pose(tilt_deg, turn_deg)
-    t = np.array([0.0, 0.0, z]) - R @ target.hole_centers().mean(0)
-    return {k: E.Circle(R @ p + t, R[:, 2], r) for k, p, r in
-            zip(target.labels, target.hole_centers(), target.hole_radii())}, R
-
-
 def test_measure_finds_each_circle_of_a_mixed_radius_layout(tmp_path):
     (tmp_path / "t.toml").write_text(CIRCLES_TOML)
     target = E.read_target(tmp_path / "t.toml")
-    truth, R = _analytic_circles(target, 20.0, 30.0)
+    truth, R = analytic_circles(target, 20.0, 30.0)
     ms = E.measure(render_analytic(truth), E.Camera(K), target, x_axis_px=(R @ [1, 0, 0])[:2])
     assert [m.hole for m in ms] == [1, 2, 3, 4] and not ms.failures
     for m in ms:

@@ -7,7 +7,7 @@ import estimate as E
 from estimate import BACK_RIM, FRONT_RIM, ellipse_distance, rim_circles, visible_aperture
 from estimate.thick.model import PoseChart, rim_conics, rim_signed_distance
 
-from _two_rim_geometry import K, RADIUS_MM, THICKNESS_MM, hole
+from tests.support.two_rim import K, RADIUS_MM, THICKNESS_MM, hole
 
 OBLIQUE = [hole(10, 0.3, 100, 400), hole(30, 2.0, 320, 240), hole(45, 4.0, 600, 60), hole(60, 5.5, 500, 300)]
 

@@ -7,7 +7,7 @@ from scipy.optimize import least_squares
 import estimate as E
 from estimate import BACK_RIM, DROPPED, FRONT_RIM, fit_two_rim_pose, split_rims, visible_aperture
 
-from _two_rim_geometry import K, RADIUS_MM, THICKNESS_MM, center_error_mm, hole, normal_error_deg
+from tests.support.two_rim import K, RADIUS_MM, THICKNESS_MM, center_error_mm, hole, normal_error_deg
 
 CASES = [hole(10, 0.3, 100, 400), hole(30, 2.0, 320, 240), hole(45, 4.0, 600, 60), hole(60, 5.5, 500, 300)]
 

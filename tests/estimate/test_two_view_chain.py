@@ -24,7 +24,7 @@ from estimate import (
     measure_two_views,
     project_circle,
 )
-from _measure_helpers import chain_models, small_plate_scene
+from tests.support.measure import chain_models, small_plate_scene
 
 K = np.array([[1200.0, 0.0, 320.0], [0.0, 1200.0, 240.0], [0.0, 0.0, 1.0]])
 H = 60.0

@@ -68,7 +68,7 @@ def test_budget_killed_in_a_subprocess_resumes_to_the_same_tables(tmp_path, unin
     code = ("import sys, time; from experiments.budget import run_budget; "
             "run_budget(None, sys.argv[1], quick=True, scheduler='sync', progress=False, "
             "on_stored=lambda t, n: time.sleep(0.2))")
-    proc = subprocess.Popen([sys.executable, "-c", code, str(out)], cwd=Path(__file__).parents[1])
+    proc = subprocess.Popen([sys.executable, "-c", code, str(out)], cwd=Path(__file__).parents[2])
     try:
         deadline = time.time() + 60
         while time.time() < deadline and len(list((out / "trials").glob("*.json"))) < 3:

@@ -6,7 +6,7 @@ import pytest
 
 import estimate
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, synthetic_case
+from tests.support.arcs import K_SYNTH, synthetic_case
 
 #: Calibration standard deviations (px) of fx, fy, cx, cy: a few times what a
 #: good checkerboard calibration gives, still small enough for first order

@@ -69,7 +69,7 @@ def test_geometric_fit_recovers_exact_ellipse_and_batches(ellipse):
 @pytest.mark.parametrize("seed, tilt_deg, n_points", [(0, 10.0, 30), (1, 45.0, 80), (2, 70.0, 20)])
 def test_geometric_fit_equals_estimate_fit_ellipse(seed, tilt_deg, n_points):
     # the batched fit exists for speed only: it must land on estimate's own orthogonal-distance minimiser
-    from test_uncertainty_synth import synthetic_case
+    from tests.support.arcs import synthetic_case
     from uncertainty.linear import fit_shape
 
     _, pts, _ = synthetic_case(seed, tilt_deg, n_points=n_points, sigma=0.3)

@@ -8,7 +8,7 @@ import pytest
 
 import estimate
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, synthetic_case
+from tests.support.arcs import K_SYNTH, synthetic_case
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, pose_case
+from tests.support.arcs import K_SYNTH, pose_case
 
 SIGMA = 0.2
 

@@ -10,7 +10,7 @@ import pytest
 
 import estimate
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, synthetic_case
+from tests.support.arcs import K_SYNTH, synthetic_case
 from uncertainty.model import PoseModel, View
 
 SIGMA = 0.2

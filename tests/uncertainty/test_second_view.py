@@ -9,7 +9,7 @@ import pytest
 
 import estimate
 import uncertainty as U
-from test_uncertainty_synth import K_SYNTH, arc_points, random_circle
+from tests.support.arcs import K_SYNTH, arc_points, random_circle
 
 SIGMA = 0.2
 H_MM = 80.0  # the camera moves 80 mm towards a circle 250-400 mm away: the image grows 25-45 %

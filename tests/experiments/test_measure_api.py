@@ -17,9 +17,9 @@ from experiments.measure import BRANCH_NOTE, CameraParameters
 from experiments.measure.budget import stacked_poses
 from experiments.measure.points import HolePoints
 
-from _measure_helpers import small_plate_scene
-from test_measure_chain import K, render_analytic
-from test_target_kinds import CIRCLES_TOML, _analytic_circles
+from tests.support.measure import small_plate_scene
+from tests.support.analytic_plate import K, render_analytic
+from tests.support.circle_target import CIRCLES_TOML, analytic_circles
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_the_calibration_term_is_shared_and_matches_a_monte_carlo(small):
 
 def test_one_circle_reports_both_branches_and_a_prior_decides():
     t = E.CircleTarget([{"id": "A", "x_mm": 0.0, "y_mm": 0.0, "radius_mm": 5.0}])
-    truth, _ = _analytic_circles(t, 30.0, 20.0, z=300.0)
+    truth, _ = analytic_circles(t, 30.0, 20.0, z=300.0)
     rng = np.random.default_rng(0)
     img = np.clip(np.round(render_analytic(truth) * 255 + rng.normal(0, 2, (200, 260))), 0, 255).astype(np.uint8)
     res = measure_image(img, E.Camera(K), t)
@@ -98,7 +98,7 @@ def test_one_circle_reports_both_branches_and_a_prior_decides():
 def test_a_circles_target_measures_with_its_own_ids(tmp_path):
     (tmp_path / "t.toml").write_text(CIRCLES_TOML)
     target = E.read_target(tmp_path / "t.toml")
-    truth, R = _analytic_circles(target, 20.0, 30.0)
+    truth, R = analytic_circles(target, 20.0, 30.0)
     res = measure_image(render_analytic(truth), E.Camera(K), tmp_path / "t.toml", x_axis_px=(R @ [1, 0, 0])[:2])
     assert [h.id for h in res.holes] == [1, 2, 3, 4] and res.plate is not None
     assert np.allclose(res.plate.center_mm, np.mean([c.center for c in truth.values()], axis=0), atol=1.0)
