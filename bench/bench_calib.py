@@ -63,7 +63,6 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import calib  # noqa: E402
 from calib import default_camera, random_poses, rodrigues, rotation_angle_deg, synthetic_views  # noqa: E402
@@ -186,11 +185,12 @@ def main_timing(args) -> None:
             print(f"   {row['cumtime_s']:8.2f} s cum {row['tottime_s']:8.2f} s own {row['calls']:>8} {row['function']}")
     update_results("timing", None, out)
     if args.timing_baseline:
-        code = ("import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[2] + '/bench', sys.argv[2]]; "
-                "from _calib_timing import time_identifiable; "
-                "print(json.dumps([time_identifiable(float(t)) for t in sys.argv[3:]]))")
-        res = subprocess.run([sys.executable, "-c", code, args.timing_baseline, str(ROOT), *map(str, args.plates)],
-                             capture_output=True, text=True, env=dict(os.environ))
+        # the baseline tree's packages first, then this tree's bench helpers and packages
+        path = os.pathsep.join([args.timing_baseline, str(ROOT / "bench"), str(ROOT)])
+        code = ("import json, sys; from _calib_timing import time_identifiable; "
+                "print(json.dumps([time_identifiable(float(t)) for t in sys.argv[1:]]))")
+        res = subprocess.run([sys.executable, "-c", code, *map(str, args.plates)],
+                             capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=path))
         if res.returncode:
             out["before"] = {"code": args.timing_baseline, "error": res.stderr.strip().splitlines()[-1]}
         else:

@@ -34,21 +34,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT)]
+import render
+from estimate import EstimateError, circle_pose, select_coplanar
+from estimate import Camera, Conic, Target, measure, plate_normal, undistort_pixels
+from experiments.frame_cache import cached_render
+from experiments.store import atomic_write_text
 
-import render  # noqa: E402
-from estimate import EstimateError, circle_pose, select_coplanar  # noqa: E402
-from estimate import Camera, Conic, Target, measure, plate_normal, undistort_pixels  # noqa: E402
-from experiments.frame_cache import cached_render  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 #: Frames are rendered once and read back (``experiments.frame_cache``): the
 #: same frames before and after a change of the chain.

@@ -52,24 +52,22 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+import render
+import estimate.edges.moment.detector as moment_detector
+from estimate import Conic, EstimateError, detect_holes, fit_ellipse, subpixel_edges
+from estimate.edges.levels import Levels, band_pixels
+from estimate.edges.levels import blob_levels as _BLOB_LEVELS
+from estimate.edges.moment.area import window_ellipse_area
+from experiments.store import atomic_write_text
+from _calib_renders import draw_sensor  # the fixed pattern redrawn per draw, as bench_calib
 
-import render  # noqa: E402
-import estimate.edges.moment.detector as moment_detector  # noqa: E402
-from estimate import Conic, EstimateError, detect_holes, fit_ellipse, subpixel_edges  # noqa: E402
-from estimate.edges.levels import Levels, band_pixels  # noqa: E402
-from estimate.edges.levels import blob_levels as _BLOB_LEVELS  # noqa: E402
-from estimate.edges.moment.area import window_ellipse_area  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
-from _calib_renders import draw_sensor  # noqa: E402  (the fixed pattern redrawn per draw, as bench_calib)
+ROOT = Path(__file__).resolve().parents[1]
 
 WINDOWS = ("square", "band", "matched")
 RESULTS = ROOT / "bench" / "results" / "bench_edges_band.json"

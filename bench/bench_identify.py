@@ -34,23 +34,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+import estimate
+import render
+from experiments.store import atomic_write_text
+
+from _calib_render_set import RenderedView, base_scene, cached_radiance, holes_inside, view_pose
+from _calib_renders import blob_detector
+from bench_render import run_record
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
-
-import estimate  # noqa: E402
-import render  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
-
-from _calib_render_set import RenderedView, base_scene, cached_radiance, holes_inside, view_pose  # noqa: E402
-from _calib_renders import blob_detector  # noqa: E402
-from bench_render import run_record  # noqa: E402
 
 OUT = ROOT / "bench" / "results" / "bench_identify.json"
 TILTS = tuple(range(10, 66, 5))

@@ -42,20 +42,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+import render
+from bench_render import run_record
+from estimate import EstimateError, measure
+from experiments.store import atomic_write_text
 
-import render  # noqa: E402
-from bench_render import run_record  # noqa: E402
-from estimate import EstimateError, measure  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 RESULTS = ROOT / "bench" / "results" / "bench_levels.json"
 CACHE = ROOT / ".cache" / "bench_levels"

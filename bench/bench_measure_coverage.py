@@ -44,30 +44,27 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import chi2
 
+import calib
+import estimate
+import render
+from experiments import Trial, TrialStore
+from experiments.frame_cache import cached_render
+from experiments.measure import CameraParameters, measure_image
+from experiments.measure.budget import stacked_poses
+from experiments.measure.points import HolePoints
+from experiments.section_vb.offset import edge_offset_from, hole_arc_offsets
+from experiments.store import atomic_write_text
+
+from _calib_render_set import view_pose
+from bench_render import run_record
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
-
-import calib  # noqa: E402
-import estimate  # noqa: E402
-import render  # noqa: E402
-from experiments import Trial, TrialStore  # noqa: E402
-from experiments.frame_cache import cached_render  # noqa: E402
-from experiments.measure import CameraParameters, measure_image  # noqa: E402
-from experiments.measure.budget import stacked_poses  # noqa: E402
-from experiments.measure.points import HolePoints  # noqa: E402
-from experiments.section_vb.offset import edge_offset_from, hole_arc_offsets  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
-
-from _calib_render_set import view_pose  # noqa: E402
-from bench_render import run_record  # noqa: E402
 
 STORE = ROOT / ".cache" / "bench_measure_coverage"
 OUT = ROOT / "bench" / "results" / "bench_measure_coverage.json"

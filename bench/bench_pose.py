@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -24,10 +23,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import estimate as E  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
-from _solver_helpers import best_branch_errors, random_circles, random_intrinsics  # noqa: E402
+from experiments.synthetic import best_branch_errors, random_circles, random_intrinsics  # noqa: E402
 
 
 def best_of(fn, repeats: int) -> float:

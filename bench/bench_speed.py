@@ -49,7 +49,6 @@ from pathlib import Path  # noqa: E402
 import cv2  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import render  # noqa: E402
 from bench_chain import opencv_baseline  # noqa: E402

@@ -19,18 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-
-from estimate import EstimateError, fit_two_rim_pose, visible_aperture  # noqa: E402
-
-from _two_rim_geometry import (  # noqa: E402
+from estimate import EstimateError, fit_two_rim_pose, visible_aperture
+from experiments.synthetic.thick_plate import (
     K,
     RADIUS_MM,
     THICKNESS_MM,
@@ -38,6 +33,8 @@ from _two_rim_geometry import (  # noqa: E402
     normal_error_deg,
     random_hole,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TILTS_DEG = [10, 20, 30, 40, 45, 50, 60]
 SIGMA_PX = 0.05

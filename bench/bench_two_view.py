@@ -32,16 +32,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT)]
+from experiments.beyond import BeyondConfig, run_two_views, usable_limit
+from experiments.store import atomic_write_text
+from experiments.versions import run_record
 
-from experiments.beyond import BeyondConfig, run_two_views, usable_limit  # noqa: E402
-from experiments.store import atomic_write_text  # noqa: E402
-from experiments.versions import run_record  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 STAGE_SD_MM = 0.05
 

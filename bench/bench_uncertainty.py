@@ -4,7 +4,7 @@
 Trials: random tilts (angle of the normal to the line of sight) uniform in
 5-70 deg (200 by default) and 1-5 deg (300), reported separately; circle
 r = 10 mm at 250-400 mm, up to 10 deg off axis, K of
-tests/test_uncertainty_synth.py; 80 points at random arc length on the
+experiments/synthetic/arcs.py; 80 points at random arc length on the
 exactly projected ellipse, Gaussian edge noise sigma = 0.2 px per coordinate
 (known). The mode scored is ``PosePosterior.nearest(truth normal)``: the
 branch nearest the truth (as a coplanar set or second view would pick), or
@@ -65,11 +65,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 import uncertainty as U  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
-from test_uncertainty_synth import K_SYNTH, synthetic_case  # noqa: E402
+from experiments.synthetic import K_SYNTH, synthetic_case  # noqa: E402
 
 PARAMS = ("cx", "cy", "cz", "alpha", "beta", "gamma")
 IDX = [U.POSE_NAMES.index(p) for p in PARAMS]

@@ -71,7 +71,6 @@ import numpy as np  # noqa: E402
 from scipy.stats import binom  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT)]
 
 import estimate  # noqa: E402
 import uncertainty as U  # noqa: E402

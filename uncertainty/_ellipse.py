@@ -115,7 +115,7 @@ def _unconverged_feet(x, y, a, b, ab, ct, st, fx, fy, d):
     than the smallest radius of curvature b^2/a (past the evolute several feet
     are stationary and Newton may pick a wrong one; at a converged foot the
     offset is along the normal, so "inside deeper than b^2/a" is
-    ``d < -b^2/a``). Measured (tests/test_uncertainty_ellipse.py): with 3
+    ``d < -b^2/a``). Measured (tests/uncertainty/test_ellipse.py): with 3
     steps alone 3 % of the points 3 px off an ellipse of b/a = 0.34 (70 deg)
     landed on the far side (distance error ~50 px); with this check the error
     is < 1e-9 px at any eccentricity. Near-circles never trigger it, so the

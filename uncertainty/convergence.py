@@ -56,7 +56,7 @@ def autocorr_time(chain: np.ndarray, c: float = 5.0) -> np.ndarray:
     normalised autocorrelation function by FFT, averaged over walkers, summed
     to ``tau(M) = 2 sum_{t <= M} rho(t) - 1`` and cut at Sokal's window, the
     smallest ``M >= c tau(M)``. Identical to emcee's to round-off
-    (tests/test_uncertainty_methods.py), but with every walker and parameter
+    (tests/uncertainty/test_methods.py), but with every walker and parameter
     in one real FFT of a fast length instead of one complex FFT per series: emcee's loop cost
     about a sixth of a posterior's time (32 walkers x 5 parameters, every
     100 steps)."""

@@ -6,7 +6,7 @@ budget for the 1e6 circles/s floor). Jacobi rotations vectorised over the
 stack, on contiguous per-entry arrays, are faster, and Jacobi computes small
 eigenvalues to high *relative* accuracy (Demmel & Veselic 1992), which is
 what the cone's small eigenvalue lambda3 needs. Results agree with ``eigh``
-to ~1e-15 (tests/test_solver_eigh3.py; speed in bench/bench_pose.py).
+to ~1e-15 (tests/estimate/test_solver_eigh3.py; speed in bench/bench_pose.py).
 """
 
 from __future__ import annotations
