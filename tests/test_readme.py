@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 
@@ -24,12 +26,14 @@ def test_solver_example(tmp_path):
     assert "12.500000000" in stdout  # the two-view example recovers the radius it was built with
 
 
+@pytest.mark.rendered
 def test_render_and_measure_example(tmp_path):
     stdout = _run(_blocks()[1], tmp_path)
     assert "(480, 640) uint8" in stdout
     assert (tmp_path / "out" / "example_frame" / "truth.json").is_file()
 
 
+@pytest.mark.rendered
 def test_other_examples_import(tmp_path):
     for code in _blocks()[2:]:
         _run(code, tmp_path)

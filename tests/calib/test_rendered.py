@@ -22,6 +22,8 @@ import calib
 import render
 from calib import rodrigues, rotation_angle_deg
 
+pytestmark = pytest.mark.rendered
+
 #: (tilt deg, distance mm, turn of the tilt axis about the plate normal deg, camera roll deg)
 POSES = ((20.0, 860.0, 10.0, 5.0), (35.0, 800.0, 160.0, -10.0), (50.0, 800.0, 250.0, 8.0))
 

@@ -21,6 +21,8 @@ import estimate
 import render
 from experiments.frame_cache import cached_render
 
+pytestmark = pytest.mark.rendered
+
 #: (thickness mm, tilt deg, turn of the plate about its normal deg, camera roll deg, k1, sensor)
 VIEWS = (
     (6.0, 65.0, 40.0, 130.0, -0.2, "ccd_1990"),

@@ -41,6 +41,7 @@ def _angle_deg(a, b):
     return float(np.rad2deg(np.arccos(np.clip(a @ b, -1, 1))))
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("source, detector", [("image", "moment"), ("radiance", "moment"), ("image", "gradient")])
 def test_coplanarity_puts_holes_back_on_the_plates_branch(frame, source, detector):
     # On this frame some holes' own residuals prefer the wrong branch (measured:
@@ -56,6 +57,7 @@ def test_coplanarity_puts_holes_back_on_the_plates_branch(frame, source, detecto
         assert _angle_deg(m.selected.normal, f.truth.hole(*m.hole).front.normal) < 1.0, m.hole
 
 
+@pytest.mark.rendered
 def test_outlier_refit_from_the_plates_branch(frame, monkeypatch):
     # One hole with only its wrong branch (the other failed to refine): the
     # coplanar choice has nothing to swap, so the outlier test must refit it
@@ -85,6 +87,7 @@ def test_outlier_refit_from_the_plates_branch(frame, monkeypatch):
     assert pn.n_holes == 6
 
 
+@pytest.mark.rendered
 def test_common_mode_noise_widens_the_depth_bound(frame):
     # The grey levels' noise moves all points of a hole together (radius, so
     # depth): adding it can only widen the covariance, and on the moment
@@ -106,6 +109,7 @@ def test_zero_contrast_windows_give_nan_not_inf():
     assert a[0] == 1.5 and np.isnan(a[1]) and np.isnan(a[2])
 
 
+@pytest.mark.rendered
 def test_half_scale_frame_measures_without_runtime_warnings():
     # The 320 x 240, half-focal-length frame of the default scene at 25 deg
     # (where a zero-contrast window once divided by zero): no warning, and

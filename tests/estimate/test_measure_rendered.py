@@ -13,6 +13,8 @@ import render
 from estimate import FeatureNotFoundError, ImageError, measure, plate_normal
 from tests.support.measure import chain_models, small_plate_scene
 
+pytestmark = pytest.mark.rendered
+
 TILT = 20.0
 
 

@@ -60,6 +60,7 @@ def _damaged(s, f):
     return img[:, CROP_U:], cropped
 
 
+@pytest.mark.rendered
 def test_one_bad_hole_changes_no_other_holes_branch(frame):
     s, f = frame
     img, cam = _damaged(s, f)
@@ -76,6 +77,7 @@ def test_one_bad_hole_changes_no_other_holes_branch(frame):
     assert _angle_deg(res.plate.normal, f.truth.hole(0, 0).front.normal) < 0.05
 
 
+@pytest.mark.rendered
 def test_the_chain_flags_the_covered_hole_and_leaves_it_out_of_the_plate_normal(frame):
     s, f = frame
     notched = _covered(f, chord_px=25.0)  # not cropped
@@ -88,6 +90,7 @@ def test_the_chain_flags_the_covered_hole_and_leaves_it_out_of_the_plate_normal(
     assert max(_angle_deg(m.selected.normal, n) for m in ms if m.hole != COVERED) < 0.2
 
 
+@pytest.mark.rendered
 def test_a_one_hole_target_on_a_plate_image_is_refused(frame):
     s, f = frame
     with pytest.raises(estimate.FeatureNotFoundError, match="right target"):

@@ -62,6 +62,7 @@ def test_outline_fit_covariance_matches_monte_carlo():
     assert 0.8 < np.var(np.array(errs)[:, 2]) / cov[2, 2] < 1.25
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("lighting", ["silhouette", "lit"])
 def test_sphere_centre_within_its_noise(lighting):
     scene, frame = _frame((8.0, -5.0, 500.0), lighting=lighting)
@@ -77,6 +78,7 @@ def test_sphere_centre_within_its_noise(lighting):
     assert m.edges.method == "limb"
 
 
+@pytest.mark.rendered
 def test_distortion_is_compensated():
     scene, frame = _frame((25.0, 15.0, 450.0), distortion=(-0.3, 0.0, 0.0, 0.0, 0.0))
     truth = frame.truth.spheres[0].sphere
@@ -87,6 +89,7 @@ def test_distortion_is_compensated():
     assert err_raw > 5 * err  # uncompensated, the barrel shrinks the outline: the ball moves back
 
 
+@pytest.mark.rendered
 def test_result_fields_and_calibration_share():
     scene, frame = _frame((0.0, 0.0, 400.0))
     m = measure_spheres(frame.image, scene.camera.intrinsics, 20.0)[0]
@@ -104,6 +107,7 @@ def test_result_fields_and_calibration_share():
     assert np.allclose(m.calibration_cov_mm2(), 0.0)
 
 
+@pytest.mark.rendered
 def test_two_balls_matched_by_their_approximate_centres():
     balls = (render.SphereSpec((-40.0, 0.0, 600.0), 15.0), render.SphereSpec((45.0, 10.0, 450.0), 20.0))
     scene, frame = _frame(None, balls=balls)
@@ -117,6 +121,7 @@ def test_two_balls_matched_by_their_approximate_centres():
     assert [m.id for m in ms] == ["a", "sphere1"]
 
 
+@pytest.mark.rendered
 def test_bad_targets_and_images_raise_typed_errors():
     scene, frame = _frame((0.0, 0.0, 500.0))
     cam = scene.camera.intrinsics

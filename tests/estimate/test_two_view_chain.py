@@ -100,6 +100,7 @@ def two_frames(request):
     return scenes, frames, h
 
 
+@pytest.mark.rendered
 def test_moved_camera_truth_follows_eq_43(two_frames):
     scenes, frames, h = two_frames
     for a, b in zip(frames[0].truth.holes, frames[1].truth.holes):
@@ -107,6 +108,7 @@ def test_moved_camera_truth_follows_eq_43(two_frames):
         np.testing.assert_allclose(b.front.normal, a.front.normal, atol=1e-12)
 
 
+@pytest.mark.rendered
 def test_radius_from_two_rendered_frames(two_frames):
     scenes, frames, h = two_frames
     cam, plate = chain_models(scenes[0])

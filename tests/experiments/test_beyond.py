@@ -30,6 +30,7 @@ def tiny_run(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.rendered
 def test_job_writes_its_tables_and_figure(tiny_run):
     out, result = tiny_run
     assert result.ok
@@ -39,6 +40,7 @@ def test_job_writes_its_tables_and_figure(tiny_run):
     assert "beyond" in (out / "report.md").read_text()
 
 
+@pytest.mark.rendered
 def test_job_numbers_against_the_truth(tiny_run):
     out, _ = tiny_run
     data = json.loads((out / "beyond.json").read_text())

@@ -30,6 +30,7 @@ def uninterrupted(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.rendered
 def test_quick_budget_writes_tables_plots_config_and_versions(uninterrupted):
     out = uninterrupted
     for name in TABLES + ("config.toml", "versions.json", "sweep_edge_noise_px.png", "sweep_tilt_deg.png"):
@@ -45,6 +46,7 @@ def test_quick_budget_writes_tables_plots_config_and_versions(uninterrupted):
     assert json.loads((out / "versions.json").read_text())["numpy"] == np.__version__
 
 
+@pytest.mark.rendered
 def test_interrupted_budget_resumes_to_the_same_tables(tmp_path, uninterrupted):
     out = tmp_path / "b"
 
@@ -63,6 +65,7 @@ def test_interrupted_budget_resumes_to_the_same_tables(tmp_path, uninterrupted):
     assert _tables(out) == _tables(uninterrupted)
 
 
+@pytest.mark.rendered
 def test_budget_killed_in_a_subprocess_resumes_to_the_same_tables(tmp_path, uninterrupted):
     out = tmp_path / "killed"
     code = ("import sys, time; from experiments.budget import run_budget; "
@@ -84,6 +87,7 @@ def test_budget_killed_in_a_subprocess_resumes_to_the_same_tables(tmp_path, unin
     assert _tables(out) == _tables(uninterrupted)
 
 
+@pytest.mark.rendered
 def test_budget_through_a_local_dask_cluster_gives_the_same_tables(tmp_path, uninterrupted):
     from distributed import Client, LocalCluster
 
@@ -142,6 +146,7 @@ def test_budget_camera_is_the_renderers_default():
     assert (cam["width_px"], cam["height_px"]) == (default.width, default.height)
 
 
+@pytest.mark.rendered
 def test_render_rows_have_contributions_and_the_walls_bias_the_single_ellipse(uninterrupted):
     rows = json.loads((uninterrupted / "budget.json").read_text())
     by = {(r["output"], r["input"]): r for r in rows["rows"]}
@@ -185,6 +190,7 @@ def test_thin_lens_blur_inverts_and_the_window_is_an_exact_crop():
     assert np.allclose(crop, [(w - 1) / 2, (h - 1) / 2], atol=0.5 + 1e-9)
 
 
+@pytest.mark.rendered
 def test_combined_render_run_is_in_the_table_and_agrees_with_the_render_path(uninterrupted):
     from experiments.budget import run_combined_render_trial, run_render_trial
 

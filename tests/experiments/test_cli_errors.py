@@ -52,6 +52,7 @@ def test_user_errors_answer_one_line_and_exit_2(tmp_path, args, fragment):
     assert lines[0].startswith("circlepose: error: ") and fragment in lines[0], lines[0]
 
 
+@pytest.mark.rendered
 def test_render_into_a_read_only_folder_is_one_line(tmp_path):
     _files(tmp_path)
     out = run_cli(["render", "--out", "readonly/frame", "--spp", "1"], tmp_path)

@@ -43,6 +43,7 @@ def _poses(res):
     return np.array([np.r_[h.center_mm, h.normal] for h in res.holes])
 
 
+@pytest.mark.rendered
 def test_8_bit_16_bit_and_float_images_measure_alike(small):
     # the chain is linear in the grey levels (Otsu's threshold, the moment
     # detector, the noise it measures), so a 16-bit image of the same digital
@@ -56,6 +57,7 @@ def test_8_bit_16_bit_and_float_images_measure_alike(small):
         assert np.allclose([h.u_normal_deg() for h in res.holes], [h.u_normal_deg() for h in ref.holes], rtol=1e-4)
 
 
+@pytest.mark.rendered
 def test_the_calibration_term_is_shared_and_matches_a_monte_carlo(small):
     s, f = small
     cal = _cal(s)
@@ -104,6 +106,7 @@ def test_a_circles_target_measures_with_its_own_ids(tmp_path):
     assert np.allclose(res.plate.center_mm, np.mean([c.center for c in truth.values()], axis=0), atol=1.0)
 
 
+@pytest.mark.rendered
 def test_bad_inputs_are_measure_input_errors(small):
     s, f = small
     with pytest.raises(MeasureInputError, match="160 x 120"):

@@ -28,6 +28,8 @@ import render
 from experiments.cli import app, main
 from experiments.frame_cache import cached_render
 
+pytestmark = pytest.mark.rendered
+
 PLATE_TOML = """[target]
 kind = "grid"
 rows = 3

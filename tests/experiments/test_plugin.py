@@ -21,6 +21,7 @@ def test_plugin_is_registered(pytestconfig):
     assert pytestconfig.pluginmanager.hasplugin("circlepose")
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("rendered_plate", [{"tilt_deg": 20.0, "noise": False, "spp": 1}], indirect=True)
 def test_rendered_plate_holes_are_bright_at_their_true_centres(rendered_plate):
     frame = rendered_plate
@@ -39,6 +40,7 @@ def test_rendered_plate_holes_are_bright_at_their_true_centres(rendered_plate):
     assert min(inside) > 4 * max(between) + 10
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("rendered_plate", [{"tilt_deg": 20.0, "noise": False, "spp": 1}], indirect=True)
 def test_truth_conic_gives_the_truth_pose(rendered_plate):
     hole = rendered_plate.truth.holes[0]
@@ -47,6 +49,7 @@ def test_truth_conic_gives_the_truth_pose(rendered_plate):
                       normal_deg=1e-6, center_mm=1e-6)
 
 
+@pytest.mark.rendered
 def test_cache_renders_each_frame_once(tmp_path, monkeypatch):
     scene = plate_scene(tilt_deg=20.0, noise=False)
     first = cached_render(scene, spp=1, seed=0, root=tmp_path)
@@ -61,6 +64,7 @@ def test_cache_renders_each_frame_once(tmp_path, monkeypatch):
                                                                        render.DEFAULT_VARIANT)
 
 
+@pytest.mark.rendered
 def test_render_frame_factory_varies_distortion(render_frame):
     a = render_frame(tilt_deg=20.0, noise=False, distortion=0.0, spp=1)
     b = render_frame(tilt_deg=20.0, noise=False, distortion=-0.15, spp=1)
@@ -68,6 +72,7 @@ def test_render_frame_factory_varies_distortion(render_frame):
     assert not np.array_equal(np.asarray(a.image), np.asarray(b.image))
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("rendered_sphere", [{"tilt_deg": 20.0, "noise": False, "spp": 1}], indirect=True)
 def test_rendered_sphere_truth_is_consistent(rendered_sphere):
     sphere = rendered_sphere.truth.spheres[0]

@@ -75,6 +75,7 @@ def test_mirrored_grid_ids_are_renumbered():
     assert not flipped and by_hole[(0, 0)].blob.centroid == (100.0, 300.0)
 
 
+@pytest.mark.rendered
 def test_quick_job_writes_tables_figures_and_report(quick_run):
     out, result = quick_run
     d = out / "section_vb"
@@ -88,6 +89,7 @@ def test_quick_job_writes_tables_figures_and_report(quick_run):
     assert list((d / "frames").iterdir()) and list(d.glob("calibration_*.json")) and list((d / "tilt").glob("*.json"))
 
 
+@pytest.mark.rendered
 def test_quick_job_deviations_small_against_truth(quick_run):
     out, _ = quick_run
     d = out / "section_vb"
@@ -110,6 +112,7 @@ def test_quick_job_deviations_small_against_truth(quick_run):
     assert np.all(np.isfinite(D)) and D[0] < 1.0 and D[1] < 1.0 and D[2] < 3.0, D
 
 
+@pytest.mark.rendered
 def test_quick_job_calibration_and_tilt_sweep_against_truth(quick_run):
     out, _ = quick_run
     d = out / "section_vb"
@@ -151,6 +154,7 @@ def test_tilt_scenes_have_their_tilt_and_distinct_cache_keys():
     assert len(keys) == 3
 
 
+@pytest.mark.rendered
 def test_quick_job_tilt_points_are_distinct_measurements(quick_run):
     out, _ = quick_run
     points = json.loads((out / "section_vb" / "tilt_sweep.json").read_text())["points"]
@@ -170,6 +174,7 @@ def test_signed_offsets_and_arc_labels_on_circles():
     assert lab.tolist() == [0, 1]
 
 
+@pytest.mark.rendered
 def test_quick_job_reports_the_edge_offset_as_type_b_and_both_claims(quick_run):
     out, result = quick_run
     d = out / "section_vb"
@@ -189,6 +194,7 @@ def test_quick_job_reports_the_edge_offset_as_type_b_and_both_claims(quick_run):
     assert "Type B" in report
 
 
+@pytest.mark.rendered
 def test_quick_job_budgets_each_u_by_component_and_carries_the_offset_through_the_calibration(quick_run):
     out, _ = quick_run
     d = out / "section_vb"

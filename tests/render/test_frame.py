@@ -19,6 +19,7 @@ def _thin(tilt, dist=(0.0,)):
     )
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("tilt,dist", [(0.0, (0.0,)), (45.0, (-0.15,))])
 def test_thin_hole_boundary_matches_truth(tilt, dist):
     s = _thin(tilt, dist)
@@ -34,6 +35,7 @@ def test_thin_hole_boundary_matches_truth(tilt, dist):
     assert info["polygon_error_px"] < 1e-3
 
 
+@pytest.mark.rendered
 def test_save_load_and_rerender_bit_for_bit(tmp_path):
     s = _thin(20.0, (-0.1,))
     s = dataclasses.replace(s, spheres=(render.SphereSpec((92.5, 74.0, 60.0), 10.0),))

@@ -3,6 +3,7 @@ lens, and the OpenCV <-> Mitsuba camera-frame conversion."""
 
 import cv2
 import numpy as np
+import pytest
 
 import render
 from render._backend import use_variant
@@ -61,6 +62,7 @@ def test_thin_lens_rays_meet_the_pinhole_ray_in_the_focus_plane():
         assert np.max(np.abs(hit - pin)) < 1e-3  # mm at 700 mm: float32 round-off
 
 
+@pytest.mark.rendered
 def test_custom_sensor_matches_mitsuba_perspective_without_distortion():
     # The same pinhole K through our plugin and through Mitsuba's perspective
     # sensor (with the one frame conversion of render._frames): same image.

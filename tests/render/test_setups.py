@@ -9,6 +9,7 @@ from estimate import Conic, detect_holes, image_polarity
 SMALL = render.CameraSpec(width=96, height=72, fx=300.0, fy=300.0, cx=47.5, cy=35.5, distortion=(0.0,) * 5)
 
 
+@pytest.mark.rendered
 @pytest.mark.parametrize("lighting, polarity", [("silhouette", "dark"), ("lit", "bright")])
 def test_ball_outline_is_where_the_truth_puts_it(lighting, polarity):
     scene = render.sphere_scene(render.SphereSpec((5.0, -3.0, 400.0), 20.0), lighting, camera=SMALL)
