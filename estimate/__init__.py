@@ -110,6 +110,15 @@ from .fit import (
     kcr_bound,
     kcr_centre_bound,
     kcr_rms,
+    SHAPE_FOOT_ITERATIONS,
+    conic_to_shape,
+    fit_shape_algebraic,
+    fit_shapes_geometric,
+    shape_axes,
+    shape_distance_jacobian,
+    shape_distances,
+    shape_foot_iterations,
+    shape_to_conic,
 )
 from .forward import (
     TARGET_KINDS,
@@ -174,6 +183,9 @@ from .thick import (
 )
 
 __all__ = [
+    # ellipses in shape parameters, batched (the propagation's)
+    "SHAPE_FOOT_ITERATIONS", "conic_to_shape", "shape_to_conic", "shape_axes", "shape_foot_iterations",
+    "shape_distances", "shape_distance_jacobian", "fit_shape_algebraic", "fit_shapes_geometric",
     # errors
     "EstimateError", "EdgeOptionsWarning", "InvalidInputError", "DegenerateConicError", "NoAcceptableSolutionError", "AmbiguousSolutionError",
     "InsufficientDataError", "ImageError", "FeatureNotFoundError", "FitDidNotConvergeError",

@@ -22,7 +22,7 @@ out and what validates it: ``docs/uncertainty.md``. Frames and units:
 ``experiments``).
 """
 
-from ._ellipse import (
+from .shapes import (
     FOOT_ITERATIONS,
     algebraic_fit,
     conic_to_shape,

@@ -16,7 +16,7 @@ is linearised at the fit:
 * fit: the orthogonal-distance least-squares estimate has
   ``cov(e) = sigma^2 (J^T J)^-1`` with ``J = d d_i / d e`` the **analytic**
   Jacobian of the signed orthogonal distances (envelope theorem, see
-  ``uncertainty._ellipse``); ``sigma`` is given or estimated as
+  ``estimate.fit.batched``); ``sigma`` is given or estimated as
   ``sqrt(sum d_i^2 / (N - 5))``;
 * solver: ``d pose / d e`` and ``d pose / d K`` by **central differences**
   of ``estimate.circle_poses`` with steps ``h_j = eps^(1/3) * scale_j``
@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import pose_chain
-from ._ellipse import distance_jacobian, geometric_fit, shape_axes
+from .shapes import distance_jacobian, geometric_fit, shape_axes
 from ._errors import SolverError
 from ._inputs import calibration_covariance, checked_fit, edge_points, intrinsics, measurement_sigma, optional_positive, positive
 from .angles import POSE_NAMES

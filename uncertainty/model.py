@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._ellipse import FOOT_ITERATIONS, conic_to_shape, distances
+from .shapes import FOOT_ITERATIONS, conic_to_shape, distances
 from .priors import PosePrior
 
 _LOG2PI = float(np.log(2 * np.pi))
@@ -65,7 +65,7 @@ class PoseModel:
 
     ``frame`` (3, 3) has columns (m, w, d0); ``half`` is +1 or -1 (restrict
     ``phi1`` to that sign) or 0 (no restriction); ``foot_iterations``: Newton
-    steps of the point-to-ellipse distance (``_ellipse.foot_iterations_for``).
+    steps of the point-to-ellipse distance (``estimate.shape_foot_iterations``).
     """
 
     def __init__(self, views: list[View], frame: np.ndarray, prior: PosePrior, *, radius: float | None,

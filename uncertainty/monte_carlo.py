@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import pose_chain
-from ._ellipse import distances, geometric_fit
+from .shapes import distances, geometric_fit
 from ._errors import ConvergenceWarning, SolverError, UncertaintyInputError
 from ._inputs import calibration_covariance, edge_points, intrinsics, measurement_sigma, optional_positive, positive
 from .angles import POSE_NAMES

@@ -10,7 +10,7 @@ import numpy as np
 
 import estimate
 
-from ._ellipse import shape_to_conic
+from .shapes import shape_to_conic
 from ._errors import SolverError
 from .angles import pose_vector
 

@@ -47,7 +47,7 @@ import numpy as np
 
 import estimate
 
-from ._ellipse import distance_jacobian, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
+from .shapes import distance_jacobian, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
 from ._errors import PriorSupportError, SolverError, UncertaintyInputError
 from ._inputs import checked_fit, edge_points, intrinsics, measurement_sigma, optional_positive, positive
 from .angles import POSE_NAMES, pose_vector

@@ -43,7 +43,7 @@ from scipy.special import gammaln, logsumexp
 
 import estimate
 
-from ._ellipse import shape_to_conic
+from .shapes import shape_to_conic
 from .model import PoseModel
 
 #: Degrees of freedom of the independence proposal (tails heavier than the Gaussian fit).
@@ -123,7 +123,7 @@ def conic_coefficients(Q: np.ndarray, T: np.ndarray) -> np.ndarray:
 
 
 def shape_coefficients(e: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """u (M, 5) of ellipses with shape parameters e (M, 5) (``uncertainty._ellipse``)."""
+    """u (M, 5) of ellipses with shape parameters e (M, 5) (``estimate.fit.batched``)."""
     return conic_coefficients(shape_to_conic(e), T)
 
 

@@ -42,7 +42,7 @@ def _draw_poses(conic, S, ref, M, seed):
 
 def test_linear_K_covariance_matches_monte_carlo_over_K(case):
     _, _, S, lin = case
-    conic = U._ellipse.shape_to_conic(lin.shape)
+    conic = U.shape_to_conic(lin.shape)
     ref = np.stack([m.estimate[3:6] for m in lin.modes])
     M = 3000
     y = _draw_poses(conic, S, ref, M, seed=11)

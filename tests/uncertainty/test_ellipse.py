@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from estimate import Conic, ellipse_distance, fit_ellipse
-from uncertainty import _ellipse as E
+from uncertainty import shapes as E
 
 
 @pytest.fixture

@@ -10,7 +10,7 @@ import pytest
 import estimate
 import uncertainty as U
 from tests.support.arcs import K_SYNTH, pose_case, synthetic_case
-from uncertainty._ellipse import distances, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
+from uncertainty.shapes import distances, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
 from uncertainty.convergence import autocorr_time
 from uncertainty import MERGED_BRANCH, mixture_indices
 from uncertainty.model import PoseModel, View

@@ -1,4 +1,5 @@
-"""Vectorised ellipse geometry for the propagation: conic <-> ellipse, the
+"""Ellipses in the regular shape parameters, vectorised over stacks (what
+:mod:`uncertainty` propagates and samples): conic <-> ellipse, the
 signed orthogonal distance of points to a stack of ellipses, and the
 geometric (orthogonal-distance) fit whose covariance :func:`uncertainty.linear`
 propagates.
@@ -15,7 +16,7 @@ parameter ``dd/de = (dF/de)(X) / |grad F(X)|`` (the foot point's own motion
 is tangent and drops out at first order). The fit is Gauss-Newton /
 Levenberg-Marquardt on these analytic derivatives.
 
-Why this module and not ``estimate.fit_ellipse`` / ``estimate.ellipse_distance``:
+Why this module beside ``estimate.fit_ellipse`` / ``estimate.ellipse_distance``:
 the start of the fit *is* estimate's direct fit (``estimate.fit_algebraic``,
 Halir-Flusser), and the minimiser is the same (tests: equal to
 ``estimate.fit_ellipse(points, method="geometric")`` within 2e-8 of the fit's
@@ -35,16 +36,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimate import EstimateError
-from estimate import fit_algebraic
-from estimate import foot_points_local
-
-from ._errors import SolverError
+from ..errors import DegenerateConicError, EstimateError, FitDidNotConvergeError
+from .algebraic import fit_algebraic
+from .distance import foot_points_local
 
 #: Newton iterations of the foot-point solve. Started at the point's
 #: elliptic angle, the error after k steps is ~ (d/b)^(2^k); 3 steps reach (checked against 10 in the tests)
 #: round-off for points within a few pixels of ellipses a few pixels wide.
-FOOT_ITERATIONS = 3
+SHAPE_FOOT_ITERATIONS = 3
 
 
 def conic_to_shape(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,19 +84,19 @@ def shape_axes(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     return a, b, np.cos(phi), np.sin(phi)
 
 
-def foot_iterations_for(axis_ratio: float) -> int:
+def shape_foot_iterations(axis_ratio: float) -> int:
     """Newton iterations of the foot-point solve that reach ~1e-7 px for ellipses
     of minor/major ``axis_ratio`` and points up to ~3 px off the curve: the
     elliptic-angle start is exact for a circle and its error grows with the
     eccentricity. Measured against 6 iterations (80 points at 5x the 0.2 px
     bench noise, 5 seeds): 1 iteration 1e-14 px at 5 deg tilt and 1e-10 px at
     20 deg (b/a >= 0.94); 2 iterations 1e-14 px at 40 deg and 3e-7 px at 60 deg
-    (b/a >= 0.5); beyond that :data:`FOOT_ITERATIONS`."""
+    (b/a >= 0.5); beyond that :data:`SHAPE_FOOT_ITERATIONS`."""
     if axis_ratio >= 0.94:
         return 1
     if axis_ratio >= 0.5:
         return 2
-    return FOOT_ITERATIONS
+    return SHAPE_FOOT_ITERATIONS
 
 
 #: Newton step (rad of elliptic angle) below which a foot point counts as
@@ -136,13 +135,13 @@ def _foot_distances(t, x, y, a, b):
     return ct, st, fx, fy, nx, ny, nx * (x - fx) + ny * (y - fy)
 
 
-def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, iterations: int = FOOT_ITERATIONS):
+def shape_distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, iterations: int = SHAPE_FOOT_ITERATIONS):
     """Signed orthogonal distances (..., N) of points (N, 2) or (..., N, 2) to
     ellipses with shape parameters (..., 5); positive outside.
 
     With ``with_foot`` also returns the foot points (..., N, 2) and the outward
     unit normals there (..., N, 2), image frame. ``iterations``: Newton steps of
-    the foot-point solve (:func:`foot_iterations_for` picks fewer for near-circles);
+    the foot-point solve (:func:`shape_foot_iterations` picks fewer for near-circles);
     feet they leave unconverged are re-solved exactly (:func:`_unconverged_feet`).
     """
     a, b, c, s = (x[..., None] for x in shape_axes(e))
@@ -174,10 +173,10 @@ def distances(points: np.ndarray, e: np.ndarray, *, with_foot: bool = False, ite
     return d, foot, normal
 
 
-def distance_jacobian(points: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shape_distance_jacobian(points: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distances (..., N) and their analytic Jacobian (..., N, 5) with respect
     to the shape parameters (envelope theorem, see module docstring)."""
-    d, X, _ = distances(points, e, with_foot=True)
+    d, X, _ = shape_distances(points, e, with_foot=True)
     xc = X[..., 0] - e[..., 0:1]
     yc = X[..., 1] - e[..., 1:2]
     p, q, r = e[..., 2:3], e[..., 3:4], e[..., 4:5]
@@ -188,34 +187,34 @@ def distance_jacobian(points: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np
     return d, J
 
 
-def algebraic_fit(points: np.ndarray) -> np.ndarray:
+def fit_shape_algebraic(points: np.ndarray) -> np.ndarray:
     """Shape parameters (5,) of the direct least-squares ellipse of one point
     set: ``estimate.fit_algebraic`` (Fitzgibbon, Pilu & Fisher 1999 in Halir &
     Flusser's 1998 form, on Hartley-normalised points), the start of
-    :func:`geometric_fit`. Its failures become :class:`SolverError`."""
+    :func:`fit_shapes_geometric`. Its failures become :class:`estimate.DegenerateConicError` (no ellipse) or :class:`estimate.FitDidNotConvergeError`."""
     try:
         conic = fit_algebraic(points)
     except EstimateError as exc:
-        raise SolverError(f"no ellipse fits the edge points: {exc}") from exc
+        raise DegenerateConicError(f"no ellipse fits the edge points: {exc}") from exc
     e, valid = conic_to_shape(conic.matrix)
     if not valid:
-        raise SolverError("the direct ellipse fit returned a non-ellipse")
+        raise DegenerateConicError("the direct ellipse fit returned a non-ellipse")
     return e
 
 
-def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterations: int = 50,
+def fit_shapes_geometric(points: np.ndarray, start: np.ndarray | None = None, *, iterations: int = 50,
                   tol: float = 1e-10) -> np.ndarray:
     """Orthogonal-distance (geometric) ellipse fit, vectorised over a stack of
     point sets: points (..., N, 2), start (..., 5) (default: the algebraic
     fit, single set only). Levenberg-Marquardt with per-set damping on the
-    analytic Jacobian of :func:`distance_jacobian`. Returns shape parameters
-    (..., 5). Raises :class:`SolverError` when a fit leaves the ellipses."""
+    analytic Jacobian of :func:`shape_distance_jacobian`. Returns shape parameters
+    (..., 5). Raises :class:`estimate.DegenerateConicError` (no ellipse) or :class:`estimate.FitDidNotConvergeError` when a fit leaves the ellipses."""
     points = np.asarray(points, dtype=np.float64)
-    e = algebraic_fit(points) if start is None else np.array(np.broadcast_to(start, points.shape[:-2] + (5,)))
+    e = fit_shape_algebraic(points) if start is None else np.array(np.broadcast_to(start, points.shape[:-2] + (5,)))
     lam = np.full(e.shape[:-1], 1e-3)
     rejects = np.zeros(e.shape[:-1], dtype=int)
     done = np.zeros(e.shape[:-1], dtype=bool)
-    d, J = distance_jacobian(points, e)
+    d, J = shape_distance_jacobian(points, e)
     cost = np.sum(d * d, axis=-1)
     for _ in range(iterations):
         JtJ = np.einsum("...ni,...nj->...ij", J, J)
@@ -228,7 +227,7 @@ def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterat
         trial = e + step
         _, valid = conic_to_shape(shape_to_conic(trial))
         valid &= (trial[..., 2] > 0) & (trial[..., 2] * trial[..., 4] > trial[..., 3] ** 2)
-        d_new, J_new = distance_jacobian(points, np.where(valid[..., None], trial, e))
+        d_new, J_new = shape_distance_jacobian(points, np.where(valid[..., None], trial, e))
         cost_new = np.where(valid, np.sum(d_new * d_new, axis=-1), np.inf)
         better = cost_new < cost
         e = np.where(better[..., None], trial, e)
@@ -243,5 +242,9 @@ def geometric_fit(points: np.ndarray, start: np.ndarray | None = None, *, iterat
         if np.all(done):
             break
     if not np.all(np.isfinite(e)):
-        raise SolverError("the geometric ellipse fit diverged")
+        raise FitDidNotConvergeError("the geometric ellipse fit diverged")
     return e
+
+
+__all__ = ["SHAPE_FOOT_ITERATIONS", "conic_to_shape", "shape_to_conic", "shape_axes", "shape_foot_iterations",
+           "shape_distances", "shape_distance_jacobian", "fit_shape_algebraic", "fit_shapes_geometric"]
