@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib.ticker
 import numpy as np
 
 from ..writers import markdown_table, new_figure, save_figure, write_csv, write_json, write_markdown
@@ -69,6 +70,8 @@ def figure_radius_vs_h(rows: list[dict], path: Path) -> Path:
                   label=f"{label}: closed form (eq. 48), RMS error")
     ax.axhline(USABLE_REL_ERROR * 12.5, color="gray", lw=0.8, ls=":", label="1 % of the radius")
     ax.set_xlabel("h / distance (%)")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))  # 2, 5, 20, not 2x10^0
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_ylabel("radius error (mm)")
     ax.set_title("Holes of unknown radius from two views along the optical axis (rendered)", fontsize=9)
     ax.legend(fontsize=6.5, loc="best")
