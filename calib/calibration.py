@@ -107,28 +107,18 @@ class Calibration:
         image size), for :func:`estimate.measure`."""
         return estimate.Camera(self.K, self.dist_coeffs, self.image_size)
 
-    @property
-    def fx(self) -> float:
-        return float(self.K[0, 0])
-
-    @property
-    def fy(self) -> float:
-        return float(self.K[1, 1])
-
-    @property
-    def cx(self) -> float:
-        return float(self.K[0, 2])
-
-    @property
-    def cy(self) -> float:
-        return float(self.K[1, 2])
+    # the camera's own accessors (estimate.Camera), not a second copy
+    fx = property(lambda self: self.camera.fx, doc="K[0, 0] (px)")
+    fy = property(lambda self: self.camera.fy, doc="K[1, 1] (px)")
+    cx = property(lambda self: self.camera.cx, doc="K[0, 2] (px)")
+    cy = property(lambda self: self.camera.cy, doc="K[1, 2] (px)")
 
     @property
     def camera_values(self) -> dict[str, float]:
         """fx, fy, cx, cy, skew, k1, k2, p1, p2, k3 by name."""
-        names = ("k1", "k2", "p1", "p2", "k3")
-        out = {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "skew": float(self.K[0, 1])}
-        out.update({n: float(v) for n, v in zip(names, self.dist_coeffs)})
+        cam = self.camera
+        out = {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "skew": cam.skew}
+        out.update({n: float(v) for n, v in zip(("k1", "k2", "p1", "p2", "k3"), cam.dist_coeffs)})
         return out
 
     def residual_table(self) -> str:

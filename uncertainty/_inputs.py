@@ -133,3 +133,24 @@ def positive(value, name: str) -> float:
 def optional_positive(value, name: str) -> float | None:
     """``None`` or :func:`positive`."""
     return None if value is None else positive(value, name)
+
+
+def points_and_sigma(points_or_measurement, sigma) -> tuple[np.ndarray, float | None]:
+    """The edge points (N, 2) and their noise sigma (px; the measurement's
+    own where ``sigma`` is None; None where neither gives one), checked."""
+    points = edge_points(points_or_measurement)
+    if sigma is None:
+        sigma = measurement_sigma(points_or_measurement)
+    return points, optional_positive(sigma, "sigma")
+
+
+def propagation_inputs(points_or_measurement, K, K_covariance, radius, sigma):
+    """The checked inputs of a propagation (:func:`uncertainty.linear`,
+    :func:`uncertainty.monte_carlo`): points (N, 2), sigma (px or None),
+    K (3, 3), its covariance (or None) and the radius (mm)."""
+    Kc = calibration_covariance(K, K_covariance)
+    K = intrinsics(K)
+    radius = positive(radius, "radius")
+    points, sigma = points_and_sigma(points_or_measurement, sigma)
+    return points, sigma, K, Kc, radius
+

@@ -43,7 +43,7 @@ import numpy as np
 from . import pose_chain
 from .shapes import distance_jacobian, geometric_fit, shape_axes
 from ._errors import SolverError
-from ._inputs import calibration_covariance, checked_fit, edge_points, intrinsics, measurement_sigma, optional_positive, positive
+from ._inputs import checked_fit, propagation_inputs
 from .angles import POSE_NAMES
 from .summary import PoseSummary, from_gaussian
 
@@ -176,13 +176,7 @@ def linear(points_or_measurement, K, radius: float, sigma: float | None = None, 
     (expanded uncertainty, k = 1.96 for 95 % under a Gaussian).
     Safaee-Rad et al., IEEE T-RA 8(5) 1992, Section III (the closed form).
     """
-    points = edge_points(points_or_measurement)
-    Kc = calibration_covariance(K, K_covariance)
-    K = intrinsics(K)
-    radius = positive(radius, "radius")
-    if sigma is None:
-        sigma = measurement_sigma(points_or_measurement)
-    sigma = optional_positive(sigma, "sigma")
+    points, sigma, K, Kc, radius = propagation_inputs(points_or_measurement, K, K_covariance, radius, sigma)
     checked_fit(points, sigma)
     e, d, s_used, estimated, cov_e = fit_shape(points, sigma)
     _, n0 = pose_chain.solve(e[None], K, radius)

@@ -40,7 +40,7 @@ import numpy as np
 from . import pose_chain
 from .shapes import distances, geometric_fit
 from ._errors import ConvergenceWarning, SolverError, UncertaintyInputError
-from ._inputs import calibration_covariance, edge_points, intrinsics, measurement_sigma, optional_positive, positive
+from ._inputs import propagation_inputs
 from .angles import POSE_NAMES
 from .linear import LinearResult, linear
 from .summary import PoseSummary, from_samples
@@ -175,13 +175,7 @@ def monte_carlo(points_or_measurement, K, radius: float, sigma: float | None = N
     propagation of distributions using a Monte Carlo method, 7.9 (adaptive
     procedure) and 8 (validation of the GUM uncertainty framework).
     """
-    points = edge_points(points_or_measurement)
-    Kc = calibration_covariance(K, K_covariance)
-    K = intrinsics(K)
-    radius = positive(radius, "radius")
-    if sigma is None:
-        sigma = measurement_sigma(points_or_measurement)
-    sigma = optional_positive(sigma, "sigma")
+    points, sigma, K, Kc, radius = propagation_inputs(points_or_measurement, K, K_covariance, radius, sigma)
     if isinstance(ndig, bool) or not isinstance(ndig, (int, np.integer)) or ndig not in (1, 2):
         raise UncertaintyInputError(f"ndig must be 1 or 2 (JCGM 101 7.9.2 significant digits), got {ndig!r}")
     if batch_size < 10 or max_trials < 2 * batch_size:

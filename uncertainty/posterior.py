@@ -49,7 +49,7 @@ import estimate
 
 from .shapes import distance_jacobian, foot_iterations_for, geometric_fit, shape_axes, shape_to_conic
 from ._errors import PriorSupportError, SolverError, UncertaintyInputError
-from ._inputs import checked_fit, edge_points, intrinsics, measurement_sigma, optional_positive, positive
+from ._inputs import checked_fit, edge_points, intrinsics, optional_positive, points_and_sigma, positive
 from .angles import POSE_NAMES, pose_vector
 from .convergence import ConvergenceReport, gelman_rubin, run_until_converged
 from .merge import MERGE_SD, merge_modes, touching, will_touch
@@ -337,11 +337,8 @@ def posterior(points_or_measurement, K, radius: float | None = None, sigma: floa
     Tierney, Ann. Stat. 22, 1701 (1994): independence Metropolis-Hastings.
     Sokal (1997), Monte Carlo methods in statistical mechanics. Gelman & Rubin, Stat. Sci. 7, 457 (1992).
     """
-    points = edge_points(points_or_measurement)
+    points, sigma = points_and_sigma(points_or_measurement, sigma)
     K = intrinsics(K)
-    if sigma is None:
-        sigma = measurement_sigma(points_or_measurement)
-    sigma = optional_positive(sigma, "sigma")
     radius = optional_positive(radius, "radius")
     prior = prior if prior is not None else PosePrior()
     try:
