@@ -30,8 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -67,21 +66,12 @@ class RenderedView:
         return float(d[0]), float(d[1])
 
 
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def view_pose(plate: render.PlateSpec, tilt_deg: float, distance_mm: float, phi_deg: float, roll_deg: float) -> render.Pose:
-    """Plate-to-camera pose: :func:`render.look_at_plate` at ``tilt_deg`` and
-    ``distance_mm`` after turning the plate by ``phi_deg`` about its normal
-    through the grid centre, then rolling the camera by ``roll_deg``."""
-    look = render.look_at_plate(plate, render.Pose(), tilt_deg, distance_mm)
-    c = np.array([0.5 * (plate.cols - 1) * plate.pitch_x_mm, 0.5 * (plate.rows - 1) * plate.pitch_y_mm, 0.0])
-    Rp = _rot_z(math.radians(phi_deg))
-    turn = render.Pose.from_matrix(Rp, c - Rp @ c)
-    roll = render.Pose.from_matrix(_rot_z(math.radians(roll_deg)), np.zeros(3))
-    return roll.compose(look.compose(turn))
+    """Plate-to-camera pose of :func:`render.turned_view` (the plate turned by
+    ``phi_deg`` about its normal through the grid centre, seen at ``tilt_deg``
+    from ``distance_mm``, the camera rolled by ``roll_deg``)."""
+    base = replace(render.default_scene(), plate=plate)
+    return render.turned_view(base, tilt_deg, distance_mm, phi_deg, roll_deg).camera.pose
 
 
 def holes_inside(scene: render.Scene, margin_px: float = MARGIN_PX) -> bool:

@@ -50,18 +50,9 @@ SHIFT_MM = 25.0
 COVERED = (2, 3)
 
 
-def _rot_z(deg: float) -> np.ndarray:
-    a = math.radians(deg)
-    return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1.0]])
-
-
 def scene(tilt, dist, turn, roll) -> render.Scene:
     base = render.default_scene(thickness_mm=0.0, distortion=(-0.12,)).with_light(back_margin_mm=150.0)
-    c = base.plate.layout_center_mm
-    look = render.look_at_plate(base.plate, render.Pose(), tilt, dist)
-    pose = render.Pose.from_matrix(_rot_z(roll), np.zeros(3)).compose(
-        look.compose(render.Pose.from_matrix(_rot_z(turn), c - _rot_z(turn) @ c)))
-    return base.with_camera(pose=pose)
+    return render.turned_view(base, tilt, dist, turn, roll)
 
 
 def measured_scene() -> render.Scene:

@@ -36,7 +36,7 @@ from .frame import Frame
 from .renderer import render, render_from_sidecar, render_radiance, render_to_dir, tile_rows
 from .scene import CameraSpec, LightSpec, PlateSpec, Pose, Scene, SphereSpec, default_scene, look_at_plate
 from .scene_io import load_scene, save_scene, scene_from_dict
-from .setups import LIGHTINGS, axial_views, lighting_of, moved_along_axis, sphere_scene
+from .setups import LIGHTINGS, axial_views, lighting_of, moved_along_axis, plate_x_axis_px, sphere_scene, turned_view
 from .truth import FrameTruth, HoleTruth, SphereTruth, frame_truth
 
 #: The sensor model parameters of a scene (alias: the scene's ``sensor`` field).
@@ -50,7 +50,7 @@ __all__ = [
     "Scene", "PlateSpec", "LightSpec", "CameraSpec", "SphereSpec", "Pose", "default_scene", "look_at_plate",
     "validate_scene", "load_scene", "save_scene", "scene_from_dict",
     # set-ups beyond the plate: balls, the camera moved along its axis
-    "sphere_scene", "lighting_of", "LIGHTINGS", "moved_along_axis", "axial_views",
+    "sphere_scene", "lighting_of", "LIGHTINGS", "moved_along_axis", "axial_views", "turned_view", "plate_x_axis_px",
     # the sensor
     "SensorModel", "SensorSpec", "FixedPatterns", "apply_sensor", "sensor_preset", "SENSOR_PRESETS",
     "CCD_1990", "CMOS_MODERN", "IMX264_ALVIUM", "IMX421_ALVIUM", "IMX183_BLACKFLY",

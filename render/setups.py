@@ -33,7 +33,7 @@ import numpy as np
 
 from ._errors import SceneError
 from .emva import sensor_preset
-from .scene import CameraSpec, LightSpec, PlateSpec, Pose, Scene, SphereSpec
+from .scene import CameraSpec, LightSpec, PlateSpec, Pose, Scene, SphereSpec, look_at_plate
 
 #: Lightings of :func:`sphere_scene`.
 LIGHTINGS = ("silhouette", "lit")
@@ -116,5 +116,35 @@ def axial_views(scene: Scene, h_mm: "float | Iterable[float]") -> list[Scene]:
     return [scene] + [moved_along_axis(scene, h) for h in steps]
 
 
-__all__ = ["sphere_scene", "lighting_of", "moved_along_axis", "axial_views", "LIGHTINGS", "BACKGROUND_FACTOR",
-           "FIELD_MARGIN"]
+def _rot_z(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+
+
+def turned_view(scene: Scene, tilt_deg: float, distance_mm: float, turn_deg: float = 0.0,
+                roll_deg: float = 0.0) -> Scene:
+    """``scene`` seen as a calibration view: the camera looking at the plate's
+    layout centre from ``distance_mm`` with ``tilt_deg`` of tilt
+    (:func:`render.look_at_plate`), the plate turned by ``turn_deg`` about its
+    own normal through that centre, and the camera rolled by ``roll_deg``
+    about its optical axis (degrees; positive counter-clockwise about +z)."""
+    p = scene.plate
+    c = np.asarray(p.layout_center_mm, dtype=np.float64)
+    look = look_at_plate(p, Pose(), tilt_deg, distance_mm)
+    turn = Pose.from_matrix(_rot_z(turn_deg), c - _rot_z(turn_deg) @ c)
+    return scene.with_camera(pose=Pose.from_matrix(_rot_z(roll_deg), np.zeros(3)).compose(look.compose(turn)))
+
+
+def plate_x_axis_px(scene: Scene) -> tuple[float, float]:
+    """Image direction (du, dv) of the plate's +x at its layout centre, one
+    pitch long (pinhole, px): the hint ``x_axis_px`` of the grid's
+    identification for this view."""
+    p = scene.plate
+    c = np.asarray(p.layout_center_mm, dtype=np.float64)
+    h = scene.plate_to_camera.apply(np.stack([c, c + [p.pitch_x_mm, 0.0, 0.0]])) @ np.asarray(scene.camera.K).T
+    d = h[1, :2] / h[1, 2] - h[0, :2] / h[0, 2]
+    return float(d[0]), float(d[1])
+
+
+__all__ = ["sphere_scene", "lighting_of", "moved_along_axis", "axial_views", "turned_view", "plate_x_axis_px",
+           "LIGHTINGS", "BACKGROUND_FACTOR", "FIELD_MARGIN"]

@@ -13,7 +13,6 @@ a 180-degree rotation error.
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 import pytest
@@ -28,28 +27,9 @@ pytestmark = pytest.mark.rendered
 POSES = ((20.0, 860.0, 10.0, 5.0), (35.0, 800.0, 160.0, -10.0), (50.0, 800.0, 250.0, 8.0))
 
 
-def _rot_z(a_deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(a_deg)), math.sin(math.radians(a_deg))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _scene(tilt, dist, phi, roll) -> render.Scene:
     base = render.default_scene(thickness_mm=0.0, distortion=(-0.12,)).with_light(back_margin_mm=150.0)
-    p = base.plate
-    look = render.look_at_plate(p, render.Pose(), tilt, dist)
-    c = np.array([0.5 * (p.cols - 1) * p.pitch_x_mm, 0.5 * (p.rows - 1) * p.pitch_y_mm, 0.0])
-    turn = render.Pose.from_matrix(_rot_z(phi), c - _rot_z(phi) @ c)
-    pose = render.Pose.from_matrix(_rot_z(roll), np.zeros(3)).compose(look.compose(turn))
-    return base.with_camera(pose=pose)
-
-
-def _x_axis_px(scene: render.Scene) -> tuple[float, float]:
-    """Image direction of the plate's +x at the grid centre (the set-up's hint)."""
-    T, p = scene.plate_to_camera, scene.plate
-    c = np.array([0.5 * (p.cols - 1) * p.pitch_x_mm, 0.5 * (p.rows - 1) * p.pitch_y_mm, 0.0])
-    h = T.apply(np.stack([c, c + [p.pitch_x_mm, 0, 0]])) @ scene.camera.K.T
-    d = h[1, :2] / h[1, 2] - h[0, :2] / h[0, 2]
-    return float(d[0]), float(d[1])
+    return render.turned_view(base, tilt, dist, phi, roll)
 
 
 @functools.lru_cache(maxsize=None)
@@ -58,7 +38,7 @@ def _rendered():
     frames = [render.render(s, spp=16, seed=i) for i, s in enumerate(scenes)]
     plate = calib.Plate(thickness_mm=0.0)
     views = calib.views_from_images(
-        [f.image for f in frames], plate, x_axis_px=[_x_axis_px(s) for s in scenes], edge_options={"blur_px": 0.0}
+        [f.image for f in frames], plate, x_axis_px=[render.plate_x_axis_px(s) for s in scenes], edge_options={"blur_px": 0.0}
     )
     return scenes, frames, views, calib.calibrate(views, plate)
 
@@ -94,6 +74,6 @@ def test_rendered_intrinsics_within_their_sigmas():
 
 def test_hint_a_quarter_turn_off_is_a_typed_error():
     scenes, frames, _, _ = _rendered()
-    du, dv = _x_axis_px(scenes[0])
+    du, dv = render.plate_x_axis_px(scenes[0])
     with pytest.raises(calib.CalibError):
         calib.views_from_images([frames[0].image], calib.Plate(thickness_mm=0.0), x_axis_px=(-dv + du, du + dv), edge_options={"blur_px": 0.0})

@@ -12,7 +12,6 @@ against the renderer's own hole ids.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -31,28 +30,9 @@ VIEWS = (
 )
 
 
-def _rot_z(a_deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(a_deg)), math.sin(math.radians(a_deg))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _scene(thickness, tilt, phi, roll, k1, sensor) -> render.Scene:
     base = render.default_scene(thickness_mm=thickness, distortion=(k1,), sensor=sensor).with_light(back_margin_mm=150.0)
-    p = base.plate
-    look = render.look_at_plate(p, render.Pose(), tilt, 900.0)
-    c = np.array([0.5 * (p.cols - 1) * p.pitch_x_mm, 0.5 * (p.rows - 1) * p.pitch_y_mm, 0.0])
-    turn = render.Pose.from_matrix(_rot_z(phi), c - _rot_z(phi) @ c)
-    pose = render.Pose.from_matrix(_rot_z(roll), np.zeros(3)).compose(look.compose(turn))
-    return base.with_camera(pose=pose)
-
-
-def _x_axis_px(scene: render.Scene) -> tuple[float, float]:
-    """Image direction of the plate's +x at the grid centre (the set-up's hint)."""
-    T, p = scene.plate_to_camera, scene.plate
-    c = np.array([0.5 * (p.cols - 1) * p.pitch_x_mm, 0.5 * (p.rows - 1) * p.pitch_y_mm, 0.0])
-    h = T.apply(np.stack([c, c + [p.pitch_x_mm, 0, 0]])) @ scene.camera.K.T
-    d = h[1, :2] / h[1, 2] - h[0, :2] / h[0, 2]
-    return float(d[0]), float(d[1])
+    return render.turned_view(base, tilt, 900.0, phi, roll)
 
 
 @pytest.mark.parametrize("view", VIEWS, ids=lambda v: f"T{v[0]:g}-{v[1]:g}deg-k1{v[4]}-{v[5]}")
@@ -67,7 +47,7 @@ def test_steep_rendered_views_keep_every_hole_and_get_the_renderers_ids(view, fr
     assert len(det.blobs) == 30 and not holes, holes
     if view[0] > 0:
         assert sum(b.shape == "two rims" for b in det.blobs) >= 10  # lenses, not ellipses
-    ident = estimate.identify_grid(det, 5, 6, x_axis_px=_x_axis_px(scene))
+    ident = estimate.identify_grid(det, 5, 6, x_axis_px=render.plate_x_axis_px(scene))
     centres = np.array([b.centroid for b in det.blobs])
     true_centres = np.array([h.aperture_boundary_px.mean(0) for h in truth.holes])
     nearest = np.argmin(np.linalg.norm(centres[:, None] - true_centres[None], axis=2), axis=1)

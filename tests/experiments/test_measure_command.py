@@ -45,21 +45,11 @@ VIEWS = ((10, 600, 4, -3), (18, 560, -6, 5), (25, 540, 8, -8), (32, 580, -3, 6),
 MEASURED = (25, 560, -2, 3)
 
 
-def _rot_z(deg):
-    a = math.radians(deg)
-    return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1.0]])
-
-
 def _scene(tilt, dist, turn, roll):
     base = render.default_scene(thickness_mm=0.0, distortion=(-0.12,)).with_plate(rows=3, cols=4)
     base = base.with_light(back_margin_mm=150.0).with_camera(width=320, height=240, cx=159.5, cy=119.5, fx=950.0,
                                                              fy=950.0)
-    p = base.plate
-    look = render.look_at_plate(p, render.Pose(), tilt, dist)
-    c = p.layout_center_mm
-    pose = render.Pose.from_matrix(_rot_z(roll), np.zeros(3)).compose(
-        look.compose(render.Pose.from_matrix(_rot_z(turn), c - _rot_z(turn) @ c)))
-    return base.with_camera(pose=pose)
+    return render.turned_view(base, tilt, dist, turn, roll)
 
 
 @pytest.fixture(scope="module")

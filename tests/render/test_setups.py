@@ -46,3 +46,21 @@ def test_bad_set_ups_raise_scene_errors():
         render.sphere_scene(ball, camera=SMALL.__class__(**{**SMALL.__dict__, "fx": 30.0, "fy": 30.0}))
     with pytest.raises(render.SceneError, match="at least one"):
         render.sphere_scene((), camera=SMALL)
+
+
+@pytest.mark.parametrize("roll", [-40.0, 15.0, 90.0])
+def test_a_camera_roll_turns_the_plates_image_axis_by_as_much(roll):
+    """A roll about the optical axis is a rotation of the image about the
+    principal point (fx = fy, no skew): the plate's +x turns by the roll."""
+    base = render.default_scene(thickness_mm=0.0)
+    a0 = np.degrees(np.arctan2(*render.plate_x_axis_px(render.turned_view(base, 35.0, 800.0, 10.0))[::-1]))
+    a1 = np.degrees(np.arctan2(*render.plate_x_axis_px(render.turned_view(base, 35.0, 800.0, 10.0, roll))[::-1]))
+    assert abs((a1 - a0 - roll + 180) % 360 - 180) < 1e-6 or abs((a1 - a0 + roll + 180) % 360 - 180) < 1e-6
+
+
+def test_a_face_on_view_turned_about_the_normal_turns_the_image_axis_alike():
+    base = render.default_scene(thickness_mm=0.0)
+    du, dv = render.plate_x_axis_px(render.turned_view(base, 0.0, 800.0, 30.0))
+    assert abs(abs(np.degrees(np.arctan2(dv, du))) - 30.0) < 1e-6
+    # one pitch at 800 mm with fx = 1900 px
+    assert np.hypot(du, dv) == pytest.approx(37.0 * 1900.0 / 800.0, rel=1e-9)
