@@ -45,6 +45,7 @@ from estimate import EstimateError, circle_pose, select_coplanar
 from estimate import Camera, Conic, Target, measure, plate_normal, undistort_pixels
 from experiments.frame_cache import cached_render
 from experiments.store import atomic_write_text
+from experiments.versions import run_record
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -216,7 +217,8 @@ def main(argv=None):
     ok = floors([r for r in results if "error" not in r])
     print("floors:", json.dumps(ok))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.out, json.dumps({"quick": args.quick, "spp": spp, "results": results, "floors": ok},
+    atomic_write_text(args.out, json.dumps({"quick": args.quick, "spp": spp, "results": results, "floors": ok,
+                                            "run": run_record(argv)},
                                            indent=1))
     print("wrote", args.out)
 

@@ -33,6 +33,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
+from experiments.versions import run_record
 import skimage
 import skimage.measure
 
@@ -208,6 +210,7 @@ def main() -> None:
 
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps({
+        "run": run_record(),
         "truth_ellipse": dict(zip(["cu", "cv", "a", "b", "theta"], TRUTH)),
         "f0_px": 600.0, "trials": trials, "seed": args.seed, "quick": trials < 1000,
         "versions": {"numpy": np.__version__, "opencv": cv2.__version__, "skimage": skimage.__version__,

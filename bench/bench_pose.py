@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 
 import estimate as E  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
+from experiments.versions import run_record
 from experiments.synthetic import best_branch_errors, random_circles, random_intrinsics  # noqa: E402
 
 
@@ -82,6 +83,7 @@ def main() -> None:
         "p99_center_rel_error": float(np.max(p99_c)),
         "n_batch": n_batch, "n_loop": n_loop, "n_accuracy": n_acc, "quick": args.quick,
         "numpy": np.__version__, "python": platform.python_version(), "machine": platform.machine(),
+        "run": run_record(),
     }
     path = Path(__file__).resolve().parent / "results" / "bench_pose.json"
     atomic_write_text(path, json.dumps(out, indent=2))

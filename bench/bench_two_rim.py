@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.versions import run_record
+
 from estimate import EstimateError, fit_two_rim_pose, visible_aperture
 from experiments.synthetic.thick_plate import (
     K,
@@ -133,6 +135,7 @@ def main() -> None:
               f"{r['known_t']['normal_deg']['rms']:.4f} deg vs Sampson {s['known_t']['normal_deg']['rms']:.4f} deg; "
               f"fit time {r['known_t_fit_ms_median']:.0f} vs {s['known_t_fit_ms_median']:.0f} ms")
     out = ROOT / "bench" / "results" / "bench_two_rim.json"
+    results["run"] = run_record()
     out.write_text(json.dumps(results, indent=1))
     print(f"wrote {out.relative_to(ROOT)}")
 

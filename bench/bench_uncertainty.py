@@ -68,6 +68,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 import uncertainty as U  # noqa: E402
 from experiments.store import atomic_write_text  # noqa: E402
+from experiments.versions import run_record
 from experiments.synthetic import K_SYNTH, synthetic_case  # noqa: E402
 
 PARAMS = ("cx", "cy", "cz", "alpha", "beta", "gamma")
@@ -261,6 +262,7 @@ def _update_results(key: str, value: dict) -> Path:
     out = ROOT / "bench" / "results" / "bench_uncertainty.json"
     data = json.loads(out.read_text()) if out.exists() else {}
     data.setdefault("summary", {})[key] = value
+    data["run"] = run_record()
     return atomic_write_text(out, json.dumps(data, indent=1))
 
 
@@ -335,7 +337,8 @@ def main() -> None:
             # other runs kept in the same file (e.g. "timing_1core": a one-worker timing run's summary)
             kept = {k: v for k, v in (json.loads(out.read_text()) if Path(out).is_file() else {}).items()
                     if k not in ("summary", "trials")}
-            atomic_write_text(out, json.dumps({"summary": report, "trials": all_rows, **kept}, indent=1))
+            atomic_write_text(out, json.dumps({"summary": report, "trials": all_rows, **kept, "run": run_record()},
+                                              indent=1))
     print(f"coverage of nominal 95 % intervals ({'quick' if args.quick else 'full'}), per parameter")
     for name in ranges:
         r = report[name]
