@@ -22,14 +22,14 @@ Public face (loaded on first use, so that the CLI's ``--help`` stays fast):
   and target in, each hole's pose with its whole uncertainty out
   (:mod:`.measure`);
 - the errors :class:`ExperimentError`, :class:`ConfigError`, :class:`StoreError`,
-  :class:`MissingComponentError`, :class:`MeasureInputError`.
+  :class:`MissingComponentError`, :class:`MeasureInputError`, :class:`UnknownFeatureError`.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from .errors import ConfigError, ExperimentError, MeasureInputError, MissingComponentError, StoreError
+from .errors import ConfigError, ExperimentError, MeasureInputError, MissingComponentError, StoreError, UnknownFeatureError
 
 #: Public name -> (module, attribute); attribute None: the module itself.
 _LAZY = {
@@ -43,7 +43,8 @@ _LAZY = {
     "measure_image": ("measure", "measure_image"), "MeasureResult": ("measure", "MeasureResult"),
 }
 
-__all__ = ["ConfigError", "ExperimentError", "MeasureInputError", "MissingComponentError", "StoreError", *_LAZY]
+__all__ = ["ConfigError", "ExperimentError", "MeasureInputError", "MissingComponentError", "StoreError",
+           "UnknownFeatureError", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -28,3 +28,11 @@ class MeasureInputError(ExperimentError, ValueError):
     """An input of ``circlepose measure`` that cannot be measured: a missing
     or corrupt file, an unknown key, an image of the wrong size for the
     calibration, nothing found in the image."""
+
+
+class UnknownFeatureError(ExperimentError, KeyError):
+    """A hole or ball asked of a measurement that holds no such id (a
+    ``KeyError`` too, as a lookup's error)."""
+
+    def __str__(self) -> str:  # KeyError quotes its message; this one reads as a sentence
+        return str(self.args[0]) if self.args else ""

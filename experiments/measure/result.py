@@ -15,6 +15,7 @@ import numpy as np
 
 import uncertainty
 
+from ..errors import UnknownFeatureError
 from .budget import TERMS
 from .plate import PlatePose
 
@@ -167,11 +168,15 @@ class MeasureResult:
     spheres: list = field(default_factory=list)
 
     def hole(self, id_, branch: int | None = None) -> HolePose:
-        """The pose of hole ``id_`` (and ``branch``, where both are reported)."""
+        """The pose of hole ``id_`` (and ``branch``, where both are reported).
+        Raises :class:`experiments.UnknownFeatureError` (a ``KeyError``) naming
+        the ids it holds."""
         for h in self.holes:
             if h.id == id_ and (branch is None or h.branch == branch):
                 return h
-        raise KeyError(id_)
+        held = sorted({str(h.id) for h in self.holes})
+        raise UnknownFeatureError(f"no hole {id_!r}" + (f" (branch {branch})" if branch is not None else "")
+                                  + f" in this measurement; it holds {', '.join(held) or 'none'}")
 
     def to_dict(self) -> dict:
         """The JSON's measured part (the files add the inputs' hashes and the versions)."""

@@ -72,6 +72,8 @@ CASES = {
         lambda p: _measure(IMG), lambda r: len(r.holes) >= 2 and all(
             np.all(np.isfinite(h.center_mm)) and np.isfinite(h.sigma_px) and h.sigma_px > 0
             and all(np.all(np.isfinite(c)) for c in h.cov.values()) for h in r.holes)),
+    "a hole the measurement does not hold": (lambda p: _measure(IMG).hole((7, 7)),
+                                             (experiments.UnknownFeatureError, "no hole (7, 7)")),
 }
 
 
