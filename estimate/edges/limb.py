@@ -62,6 +62,11 @@ On renders with sensor noise the points scatter 0.93-1.08 times their sd
 
 Pixels follow ``docs/conventions.md``: ``(u, v) = (column, row)``, integer
 coordinates at pixel centres.
+
+One concept in one file (~700 lines): the limb's profile model, its basis
+over the pixel box and the blur, and the joint fit of the profile with its
+shared parameters and covariance are one detector; split, each part would
+import the others' internals.
 """
 
 from __future__ import annotations
