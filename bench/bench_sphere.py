@@ -3,9 +3,12 @@
 Frames: one ball per frame (``render.sphere_scene``), silhouetted against
 the back light or lit by a uniform field, radii 5-30 mm at 300-1000 mm, off
 the optical axis where the outline fits, seen by the paper's camera (640 x
-480, fx = fy = 1900 px, k1 = -0.15, pinhole) and the ccd_1990 sensor; the
-noise-free radiance is rendered once per geometry (64 spp) and the sensor
-applied ``--trials`` times (``render.apply_sensor``). Variants at two of the
+480, fx = fy = 1900 px, k1 = -0.15, pinhole) and the ccd_1990 sensor; each
+of the ``--trials`` trials applies the sensor (``render.apply_sensor``) to
+its own render (64 spp, its own sampler seed): the renderer's sampling noise
+varies between trials like the sensor's. (One render for all trials made it
+a bias common to the trials and outside the bound: 2-4x the bound on 38 px
+silhouettes.) Variants at two of the
 grid's geometries: other sensors (imx264_alvium, cmos_modern), no lens
 distortion, and a thin lens (f/4 focused at 450 mm: a defocus disc of ~1.3 px
 at 500 mm, the limb detector's disc kernel).

@@ -55,11 +55,12 @@ def run_spheres(cfg: BeyondConfig, out: Path, baselines: bool = True) -> list[di
     grid = [(r, d, light) for r in cfg.sphere_radii_mm for d in cfg.sphere_distances_mm for light in cfg.lightings]
     for radius, distance, lighting in tqdm(grid, desc="balls", disable=not cfg.progress):
         scene = ball_scene(cfg, radius, distance, lighting)
-        frame = cached_render(scene, spp=cfg.spp, seed=cfg.seed, root=out / "frames")
+        n_renders = max(1, min(int(cfg.sphere_renders), int(cfg.sphere_trials)))
+        frames = [cached_render(scene, spp=cfg.spp, seed=cfg.seed + j, root=out / "frames") for j in range(n_renders)]
         params = {"half": "spheres", "scene": scene.to_dict(), "spp": cfg.spp, "render_seed": cfg.seed,
-                  "code": code, "baselines": baselines, "kernel": cfg.limb_kernel}
-        trials = [_stored(store, params, k, lambda k=k: sphere_trial(scene, frame.radiance, 1000 + k, baselines,
-                                                                     cfg.limb_kernel))
+                  "renders": n_renders, "code": code, "baselines": baselines, "kernel": cfg.limb_kernel}
+        trials = [_stored(store, params, k, lambda k=k: sphere_trial(scene, frames[k % n_renders].radiance, 1000 + k,
+                                                                     baselines, cfg.limb_kernel))
                   for k in range(cfg.sphere_trials)]
         rows.append({"radius_mm": radius, "distance_mm": distance, "lighting": lighting,
                      "center_mm": list(scene.spheres[0].center_mm), **sphere_cell(trials)})

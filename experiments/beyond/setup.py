@@ -53,6 +53,11 @@ class BeyondConfig:
     sphere_distances_mm: tuple[float, ...] = (500.0, 1000.0)
     lightings: tuple[str, ...] = ("silhouette", "lit")
     sphere_trials: int = 2
+    #: Renders per ball (sampler seeds ``seed``, ``seed + 1``, ...), trial k on render k mod this: the
+    #: renderer's own sampling noise then varies between trials as the sensor's does, rather than
+    #: repeating in every trial as a bias the bound does not know (measured at 64 spp on a 38 px
+    #: silhouette: -0.049, +0.010, +0.018, +0.002 mm of depth on four seeds against a bound of 0.019 mm).
+    sphere_renders: int = 1
     thicknesses_mm: tuple[float, ...] = (0.0, 6.0)
     h_fractions: tuple[float, ...] = (0.02, 0.05, 0.2)
     two_view_trials: int = 1
@@ -69,7 +74,8 @@ class BeyondConfig:
         5-30 mm at 300-1000 mm, the whole 6 x 5 plate, h from 0.5 % to 20 %
         of the distance."""
         return cls(scale=1.0, image_size=(PAPER_WIDTH, PAPER_HEIGHT), spp=64, sphere_radii_mm=(5.0, 10.0, 20.0, 30.0),
-                   sphere_distances_mm=(300.0, 500.0, 1000.0), sphere_trials=8, plate_rows=5, plate_cols=6,
+                   sphere_distances_mm=(300.0, 500.0, 1000.0), sphere_trials=8, sphere_renders=8, plate_rows=5,
+                   plate_cols=6,
                    h_fractions=(0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2), two_view_trials=3, progress=True)
 
     def to_dict(self) -> dict:
