@@ -48,6 +48,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.stats import chi2
 
 import calib
@@ -125,9 +126,10 @@ def _render(scene, spp, seed):
 
 
 # --------------------------------------------------------------------------- calibrations
-def calibration_trial(thickness_mm: float, k: int, args) -> Trial:
+def calibration_trial(thickness_mm: float, k: int, args, extra_sigma_px: float = 0.0) -> Trial:
     return Trial({"kind": "calibration", "thickness_mm": thickness_mm, "views": args.views, "spp": args.spp,
-                  "v": 1}, seed=1000 * int(thickness_mm) + k)
+                  "v": 1, **({"extra_sigma_px": round(extra_sigma_px, 6)} if extra_sigma_px else {})},
+                 seed=1000 * int(thickness_mm) + k)
 
 
 def calibration_views(thickness_mm: float, n_views: int, spp: int, seed: int):
@@ -153,14 +155,41 @@ def calibration_views(thickness_mm: float, n_views: int, spp: int, seed: int):
     return scenes, dets, views
 
 
-def run_calibration(trial: Trial, store: TrialStore) -> calib.Calibration:
+#: Sampler-seed offset of the second render that measures the renderer's own noise.
+NOISE_SEED_OFFSET = 7777
+
+
+def render_noise_px(thickness_mm: float, spp: int) -> float:
+    """The renderer's sampling noise in the calibration's edge points (px):
+    the same view rendered with two sampler seeds, edged on each noise-free
+    radiance by the calibration's chain; the points of the same window
+    differ by the two renders' noise, so their RMS distance over sqrt(2) is
+    one render's. Monte Carlo pixel noise sits on the edge pixels only, where
+    the detector's noise estimate (from the grey levels' spread) cannot see
+    it; a real camera has none, so the calibration is told of it
+    (``extra_sigma_px``, as ``bench_calib.py`` does)."""
+    plate = calib.Plate(thickness_mm=thickness_mm)
+    scene = draw_scenes(thickness_mm, [25.0], (650.0, 850.0), 4242)[0]
+    pts = []
+    for seed in (4242, 4242 + NOISE_SEED_OFFSET):
+        frame = _render(scene, spp, seed)
+        view = calib.edge_view(calib.detect_view(np.asarray(frame.radiance, float), plate, "noise",
+                                                 x_axis_px=x_axis_px(scene)))
+        pts.append(np.concatenate([view.holes[k] for k in sorted(view.holes)]))
+    gap, _ = cKDTree(pts[1]).query(pts[0])
+    same = gap < 0.1  # the same window in both renders (the points move along its normal only)
+    return float(np.sqrt(np.mean(gap[same] ** 2) / 2))
+
+
+def run_calibration(trial: Trial, store: TrialStore, extra_sigma_px: float = 0.0) -> calib.Calibration:
     path = STORE / "calibrations" / f"{trial.key}.json"
     if store.has(trial) and path.is_file():
         return calib.Calibration.load(path)
     p = trial.params
     t0 = time.perf_counter()
     scenes, dets, views = calibration_views(p["thickness_mm"], p["views"], p["spp"], trial.seed)
-    cal = calib.calibrate_detected(dets, calib.Plate(thickness_mm=p["thickness_mm"]), first_views=views)
+    cal = calib.calibrate_detected(dets, calib.Plate(thickness_mm=p["thickness_mm"]), first_views=views,
+                                   extra_sigma_px=p.get("extra_sigma_px", 0.0))
     seconds = time.perf_counter() - t0
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.json")
@@ -375,6 +404,8 @@ def main() -> None:
     ap.add_argument("--offset", action="store_true", help="characterise the edge offset")
     ap.add_argument("--offset-frames", type=int, default=3)
     ap.add_argument("--summary-only", action="store_true", help="tables from the stored records only")
+    ap.add_argument("--no-render-noise", action="store_true",
+                    help="calibrate without the renderer's measured sampling noise in the noise model")
     args = ap.parse_args()
     store = TrialStore(STORE)
     old = json.loads(OUT.read_text()) if OUT.is_file() else {}
@@ -386,8 +417,10 @@ def main() -> None:
     all_records = []
     for t in args.plates:
         records = []
+        extra = 0.0 if args.no_render_noise else render_noise_px(t, args.spp)
+        print(f"plate {t:g} mm: the renderer's sampling noise {extra:.4f} px", flush=True)
         for k in range(args.calibrations):
-            ct = calibration_trial(t, k, args)
+            ct = calibration_trial(t, k, args, extra)
             if args.summary_only and not store.has(ct):
                 continue
             cal = run_calibration(ct, store)
@@ -400,10 +433,11 @@ def main() -> None:
                 records.append((k, rec))
                 print(f"plate {t:g} mm calibration {k} frame {j}: {len(rec['holes'])} holes "
                       f"({time.perf_counter() - t0:.0f} s)", flush=True)
-        cal_stats = [store.load(calibration_trial(t, k, args)) for k in range(args.calibrations)
-                     if store.has(calibration_trial(t, k, args))]
+        cal_stats = [store.load(calibration_trial(t, k, args, extra)) for k in range(args.calibrations)
+                     if store.has(calibration_trial(t, k, args, extra))]
         z = {n: [c["errors"][n] / c["std"][n] for c in cal_stats] for n in ("fx", "fy", "cx", "cy", "k1", "k2")}
-        result["plates"][f"{t:g}"] = {"coverage": coverage_table(records, rng) if records else {},
+        result["plates"][f"{t:g}"] = {"render_noise_px": extra,
+                                      "coverage": coverage_table(records, rng) if records else {},
                                       "calibration_z_rms": {n: float(np.sqrt(np.mean(np.square(v)))) if v else None
                                                             for n, v in z.items()},
                                       "edge_consistency_scales": {
@@ -415,7 +449,7 @@ def main() -> None:
                                       if records else None}
         all_records += [(f"{t:g}-{k}", r) for k, r in records]
         if args.mc:
-            ct = calibration_trial(t, 0, args)
+            ct = calibration_trial(t, 0, args, extra)
             result["mc"][f"{t:g}"] = mc_check(run_calibration(ct, store), frame_trial(ct, 0), args.mc_draws,
                                              args.mc_full, 11)
         if args.offset:
