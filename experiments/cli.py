@@ -113,7 +113,7 @@ def render_command(scene: Optional[Path] = typer.Argument(None, help="scene file
 @app.command("calibrate")
 def calibrate_command(images: List[Path] = typer.Argument(..., help="views of the plate: image files (8- or 16-bit "
                                                                    "PNG/TIFF, .npy), frame folders or their truth.json"),
-              plate: Path = typer.Option(..., "--plate", help="plate description (a TOML or JSON [target] table)"),
+              plate: Path = typer.Option(..., "--plate", help="plate description (a TOML or JSON \\[target] table)"),
               out: Path = typer.Option(Path("calib.json"), "--out", help="calibration file to write (and its .yaml)"),
               model: str = typer.Option("k1k2", "--model", help="distortion model: k1, k1k2, k1k2k3, k1k2p1p2, "
                                                                "full; +skew frees the skew"),
