@@ -6,9 +6,12 @@ the optical axis where the outline fits, seen by the paper's camera (640 x
 480, fx = fy = 1900 px, k1 = -0.15, pinhole) and the ccd_1990 sensor; each
 of the ``--trials`` trials applies the sensor (``render.apply_sensor``) to
 its own render (64 spp, its own sampler seed): the renderer's sampling noise
-varies between trials like the sensor's. (One render for all trials made it
-a bias common to the trials and outside the bound: 2-4x the bound on 38 px
-silhouettes.) Variants at two of the
+varies between trials like the sensor's, and the bound counts it: the limb
+points of two of the renders differ by it (0.012 px at 64 spp on a 38 px
+silhouette), an independent variance per point beside the detector's
+(``experiments.beyond.spheres``; the sensor-only bound is in the JSON as
+``rms_crb_sensor_mm``). One render for all trials had made it a bias common
+to the trials and outside the bound: 2-4x the bound on 38 px silhouettes. Variants at two of the
 grid's geometries: other sensors (imx264_alvium, cmos_modern), no lens
 distortion, and a thin lens (f/4 focused at 450 mm: a defocus disc of ~1.3 px
 at 500 mm, the limb detector's disc kernel).

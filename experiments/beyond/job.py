@@ -25,7 +25,7 @@ from ..frame_cache import cached_render
 from ..store import Trial, TrialStore
 from ..versions import source_digest
 from .setup import BeyondConfig, ball_scene, two_view_scenes
-from .spheres import sphere_cell, sphere_trial
+from .spheres import render_noise_px, sphere_cell, sphere_trial
 from .two_views import two_view_cell, two_view_trial
 
 
@@ -57,10 +57,12 @@ def run_spheres(cfg: BeyondConfig, out: Path, baselines: bool = True) -> list[di
         scene = ball_scene(cfg, radius, distance, lighting)
         n_renders = max(1, min(int(cfg.sphere_renders), int(cfg.sphere_trials)))
         frames = [cached_render(scene, spp=cfg.spp, seed=cfg.seed + j, root=out / "frames") for j in range(n_renders)]
+        extra = render_noise_px(scene, [f.radiance for f in frames], cfg.limb_kernel) if n_renders > 1 else 0.0
         params = {"half": "spheres", "scene": scene.to_dict(), "spp": cfg.spp, "render_seed": cfg.seed,
-                  "renders": n_renders, "code": code, "baselines": baselines, "kernel": cfg.limb_kernel}
+                  "renders": n_renders, "render_sigma_px": round(extra, 7), "code": code, "baselines": baselines,
+                  "kernel": cfg.limb_kernel}
         trials = [_stored(store, params, k, lambda k=k: sphere_trial(scene, frames[k % n_renders].radiance, 1000 + k,
-                                                                     baselines, cfg.limb_kernel))
+                                                                     baselines, cfg.limb_kernel, extra))
                   for k in range(cfg.sphere_trials)]
         rows.append({"radius_mm": radius, "distance_mm": distance, "lighting": lighting,
                      "center_mm": list(scene.spheres[0].center_mm), **sphere_cell(trials)})

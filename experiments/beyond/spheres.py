@@ -1,7 +1,7 @@
 """Balls on rendered images: the sphere chain's centre error against the truth and its bound.
 
-One trial digitises a ball's noise-free radiance (rendered once per
-geometry) with a fresh draw of the sensor's noise (:func:`render.apply_sensor`)
+One trial digitises a ball's noise-free radiance (one of the geometry's
+renders) with a fresh draw of the sensor's noise (:func:`render.apply_sensor`)
 and measures it three ways: the sphere chain (:func:`estimate.measure_spheres`,
 the limb detector and the three-parameter outline fit), the same chain with
 the step detector of the holes (``gradient``: what the edge model of a
@@ -11,7 +11,13 @@ then the paper's closed form, eq. 56). The bound is the Cramer-Rao bound of
 the centre for the limb points' noise (each point's sd from the detector
 and the noise common to them), evaluated at the true centre:
 ``(J^T Sigma^-1 J)^-1`` with ``J`` the points' distances' derivative in the
-centre (:func:`estimate.outline_distances`).
+centre (:func:`estimate.outline_distances`). Where the geometry has more
+than one render, the renderer's own sampling noise (the limb points of two
+renders' noise-free radiance differ by it: :func:`render_noise_px`) joins
+each point's variance in the bound (``crb_mm2``; the sensor's alone:
+``crb_sensor_mm2``): Monte Carlo pixel noise sits on the outline's pixels,
+where the detector's noise estimate cannot see it, and a real camera has
+none.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import time
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 import estimate
 import render
@@ -44,17 +51,33 @@ def opencv_sphere(image: np.ndarray, camera: estimate.Camera, radius_mm: float, 
     return estimate.sphere_center(conic, camera.K, radius_mm).center
 
 
-def centre_bound(m: estimate.SphereMeasurement, camera: estimate.Camera, center_true: np.ndarray) -> np.ndarray:
+def render_noise_px(scene: render.Scene, radiances: list[np.ndarray], kernel: str = "gaussian") -> float:
+    """The renderer's sampling noise in the limb points (px): the points of
+    two renders' noise-free radiance of the same ball, matched by position,
+    differ by the two renders' noise; their RMS distance over sqrt(2)."""
+    truth = render.frame_truth(scene).spheres[0].sphere
+    polarity = "dark" if render.lighting_of(scene) == "silhouette" else "bright"
+    pts = [estimate.measure_spheres(np.asarray(r, dtype=np.float64), scene.camera.intrinsics, truth.radius,
+                                    polarity=polarity, edge_options={"kernel": kernel}, camera_jacobian=False,
+                                    strict=True)[0].edges.xy for r in radiances[:2]]
+    gap, _ = cKDTree(pts[1]).query(pts[0])
+    same = gap < 0.1  # the same profile bin in both renders
+    return float(np.sqrt(np.mean(gap[same] ** 2) / 2))
+
+
+def centre_bound(m: estimate.SphereMeasurement, camera: estimate.Camera, center_true: np.ndarray,
+                 extra_sigma_px: float = 0.0) -> np.ndarray:
     """The Cramer-Rao bound (3, 3, mm^2) of the centre for ``m``'s edge points'
-    noise, at the true centre (module docstring)."""
+    noise, plus an independent ``extra_sigma_px`` per point (the renderer's),
+    at the true centre (module docstring)."""
     sigma, gains = estimate.edge_noise(m.edges)
-    W = estimate.noise_whitening(sigma, gains)
+    W = estimate.noise_whitening(np.sqrt(np.asarray(sigma, dtype=np.float64) ** 2 + extra_sigma_px ** 2), gains)
     J = W @ estimate.outline_distances(m.edges_undistorted, camera.K, m.target.radius_mm, center_true)[1]
     return np.linalg.inv(J.T @ J)
 
 
 def sphere_trial(scene: render.Scene, radiance: np.ndarray, seed: int, baselines: bool = True,
-                 kernel: str = "gaussian") -> dict:
+                 kernel: str = "gaussian", render_sigma_px: float = 0.0) -> dict:
     """One draw of the sensor's noise on a ball's radiance: each method's
     centre error (mm, camera frame), the bound, the chain's own sds and time;
     ``kernel`` is the limb detector's blur model (``"disc"`` for a thin lens)."""
@@ -66,11 +89,12 @@ def sphere_trial(scene: render.Scene, radiance: np.ndarray, seed: int, baselines
     m = estimate.measure_spheres(image, camera, truth.radius, polarity=polarity, edge_options={"kernel": kernel},
                                  strict=True)[0]
     seconds = time.perf_counter() - t0
-    crb = centre_bound(m, camera, truth.center)
+    crb = centre_bound(m, camera, truth.center, render_sigma_px)
     out = {
         "seed": int(seed), "error_mm": (m.center_mm - truth.center).tolist(),
         "closed_form_error_mm": (m.closed_form.center - truth.center).tolist(),
-        "crb_mm2": crb.tolist(), "sd_mm": m.sigma_center_mm.tolist(), "chi2_per_dof": m.outline_fit.chi2_per_dof,
+        "crb_mm2": crb.tolist(), "crb_sensor_mm2": centre_bound(m, camera, truth.center).tolist(),
+        "render_sigma_px": float(render_sigma_px), "sd_mm": m.sigma_center_mm.tolist(), "chi2_per_dof": m.outline_fit.chi2_per_dof,
         "n_points": m.outline_fit.n_points, "blur_px": m.edges.profile_sigma_px, "seconds": seconds,
         "outline_radius_px": float(np.sqrt(m.fit.ellipse.a * m.fit.ellipse.b)),
     }
@@ -100,6 +124,8 @@ def sphere_cell(trials: list[dict]) -> dict:
     out = {
         "n": len(trials), "median_error_mm": float(np.median(e)), "rms_error_mm": float(np.sqrt(np.mean(e**2))),
         "rms_crb_mm": float(bound), "ratio": float(np.sqrt(np.mean(e**2)) / bound),
+        "rms_crb_sensor_mm": float(np.sqrt(np.mean([np.trace(t.get("crb_sensor_mm2", t["crb_mm2"])) for t in trials]))),
+        "render_sigma_px": float(trials[0].get("render_sigma_px", 0.0)),
         "depth_mean_error_mm": float(np.mean(err[:, 2])),
         "depth_ratio": float(np.sqrt(np.mean(err[:, 2] ** 2)) / np.sqrt(np.mean(crb[:, 2, 2]))),
         "closed_form_median_error_mm": float(np.median(norms("closed_form_error_mm"))),
@@ -115,4 +141,4 @@ def sphere_cell(trials: list[dict]) -> dict:
     return out
 
 
-__all__ = ["sphere_trial", "sphere_cell", "centre_bound", "opencv_sphere"]
+__all__ = ["sphere_trial", "sphere_cell", "centre_bound", "render_noise_px", "opencv_sphere"]
