@@ -81,3 +81,15 @@ def test_usable_limit_reads_the_rows():
     assert usable_limit(rows, 0.0) == 0.02
     assert usable_limit([dict(rows[-1], rel_rms_error=0.5)], 0.0) is None
     assert dataclasses.asdict(TINY)["h_fractions"] == (0.1,)
+
+
+@pytest.mark.rendered
+def test_the_renderers_limb_noise_falls_as_one_over_root_spp():
+    """Two renders of one ball differ by the renderer's sampling noise only;
+    Monte Carlo noise falls as 1 / sqrt(spp): 4x the samples, about half."""
+    from experiments.beyond.spheres import render_noise_px
+
+    scene = ball_scene(TINY, 10.0, 500.0, "silhouette")
+    sd = {spp: render_noise_px(scene, [render.render_radiance(scene, spp=spp, seed=k)[0] for k in (0, 1)])
+          for spp in (4, 16)}
+    assert 0 < sd[16] < sd[4] and 1.4 < sd[4] / sd[16] < 2.9, sd
