@@ -85,8 +85,11 @@ def test_usable_limit_reads_the_rows():
 
 @pytest.mark.rendered
 def test_the_renderers_limb_noise_falls_as_one_over_root_spp():
-    """Two renders of one ball differ by the renderer's sampling noise only;
-    Monte Carlo noise falls as 1 / sqrt(spp): 4x the samples, about half."""
+    """Two renders of one ball differ by the renderer's sampling noise only,
+    which falls with the samples: 4x the samples divide it by 2 for plain
+    Monte Carlo, by up to 2.8 for a stratified sampler (spp^-3/4); at 4 spp,
+    where a pixel's coverage takes few values, by less (measured 1.56 from 4
+    to 16 spp, 2.86 from 16 to 64)."""
     from experiments.beyond.spheres import render_noise_px
 
     scene = ball_scene(TINY, 10.0, 500.0, "silhouette")
