@@ -29,7 +29,10 @@ Sensors (each with its optics):
 
 Per sensor, geometry and offset, over the holes of ``--seeds`` draws: the
 mean depth error (mm; floor +-0.1), RMS/CRB of the normal and the depth
-(floor 1.3), and the per-hole scatter (the sd of the depth errors about
+(floor 1.3; the bound for the frame's whole edge noise, the detector's
+per-point sigma and the renderer's own sampling noise measured from a
+second render (:func:`render_noise_px`), in quadrature; the detector-only
+ratios beside them), and the per-hole scatter (the sd of the depth errors about
 each frame's mean, mm) and its ratio to the offset-0 scatter (floor: no
 offset widens it by more than 1.3x).
 
@@ -47,6 +50,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 import render
 from bench_render import run_record
@@ -89,12 +93,12 @@ def geometry(thickness: float, tilt: float, fx: float):
     return replace(scene, camera=replace(scene.camera, fx=fx, fy=fx))
 
 
-def radiance(scene, key: str) -> np.ndarray:
+def radiance(scene, key: str, seed: int = RENDER_SEED) -> np.ndarray:
     """The scene's noise-free radiance, rendered once and cached."""
-    path = CACHE / f"{key}_spp{SPP}_seed{RENDER_SEED}.npy"
+    path = CACHE / f"{key}_spp{SPP}_seed{seed}.npy"
     if path.exists():
         return np.load(path)
-    rad, _ = render.render_radiance(scene, SPP, RENDER_SEED)
+    rad, _ = render.render_radiance(scene, SPP, seed)
     CACHE.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npy")
     np.save(tmp, rad)
@@ -102,8 +106,29 @@ def radiance(scene, key: str) -> np.ndarray:
     return rad
 
 
-def hole_errors(image, scene, truth, detector):
-    """Per measured (unrejected) hole: depth error (mm), normal error (deg), and their CRBs."""
+def render_noise_px(scene, key: str, detector: str) -> float:
+    """The renderer's sampling noise in the detector's edge points (px): the
+    chain on the noise-free radiance of two renders (sampler seeds
+    ``RENDER_SEED`` and the next); the points of the same window differ by
+    the two renders' noise, so their RMS distance over sqrt(2) is one
+    render's. Monte Carlo pixel noise sits on the edge pixels, where the
+    detector's noise estimate (from the grey levels' spread) cannot see it;
+    the radiance is rendered once per geometry, so it is the same in every
+    sensor draw: a fixed error per hole that the bound must count."""
+    pts = []
+    for seed in (RENDER_SEED, RENDER_SEED + 1):
+        ms = measure(radiance(scene, key, seed), scene.camera.intrinsics, scene.plate, detector=detector)
+        pts.append(np.concatenate([m.edges.xy for m in ms]))
+    gap, _ = cKDTree(pts[1]).query(pts[0])
+    same = gap < 0.1
+    return float(np.sqrt(np.mean(gap[same] ** 2) / 2))
+
+
+def hole_errors(image, scene, truth, detector, render_sigma_px: float = 0.0):
+    """Per measured (unrejected) hole: depth error (mm), normal error (deg),
+    their CRBs for the frame's whole edge noise (the detector's per-point
+    sigma and the renderer's ``render_sigma_px`` in quadrature: the CRBs
+    scale with the per-point sd), and the CRBs of the detector's sigma alone."""
     ms = measure(image, scene.camera.intrinsics, scene.plate, detector=detector)
     rows = []
     for m in ms:
@@ -111,18 +136,22 @@ def hole_errors(image, scene, truth, detector):
             continue
         h = truth.hole(*m.hole)
         ang = np.rad2deg(np.arccos(np.clip(m.selected.normal @ h.front.normal, -1, 1)))
-        rows.append((m.selected.center[2] - h.front.center[2], ang, m.sigma_depth_mm, m.sigma_normal_deg))
+        k = np.sqrt(1.0 + (render_sigma_px / m.sigma_px) ** 2)
+        rows.append((m.selected.center[2] - h.front.center[2], ang, k * m.sigma_depth_mm, k * m.sigma_normal_deg,
+                     m.sigma_depth_mm, m.sigma_normal_deg))
     return np.array(rows)
 
 
 def summarise(per_frame: list[np.ndarray]) -> dict:
     allr = np.concatenate(per_frame)
-    dz, ang, cz, cn = allr.T
+    dz, ang, cz, cn, cz0, cn0 = allr.T
     scatter = np.sqrt(np.mean(np.concatenate([(f[:, 0] - f[:, 0].mean()) ** 2 for f in per_frame])))
     return {"n": len(allr), "depth_mean_mm": float(dz.mean()), "depth_rms_mm": float(np.sqrt(np.mean(dz**2))),
             "scatter_mm": float(scatter),
             "ratio_depth": float(np.sqrt(np.mean(dz**2)) / np.sqrt(np.mean(cz**2))),
             "ratio_normal": float(np.sqrt(np.mean(ang**2)) / np.sqrt(np.mean(cn**2))),
+            "ratio_depth_sensor_only": float(np.sqrt(np.mean(dz**2)) / np.sqrt(np.mean(cz0**2))),
+            "ratio_normal_sensor_only": float(np.sqrt(np.mean(ang**2)) / np.sqrt(np.mean(cn0**2))),
             "normal_median_deg": float(np.median(ang))}
 
 
@@ -178,6 +207,8 @@ def main(argv=None) -> None:
                 truth = render.frame_truth(scene)
                 for det in args.detectors:
                     scatter0 = None
+                    geo = f"t{thickness:g}_tilt{tilt:g}_fx{fx:g}"
+                    extra = render_noise_px(scene, geo, det)
                     for off in args.offsets:
                         key = f"{name}/t{thickness:g}/tilt{tilt:g}/fx{fx:g}/{det}/off{off:g}"
                         if key in done:
@@ -186,9 +217,10 @@ def main(argv=None) -> None:
                             sensor = replace(base, black_level_dn=base.black_level_dn + off)
                             t0 = time.process_time()
                             try:
-                                per = [hole_errors(render.apply_sensor(rad, sensor, 100 + s), scene, truth, det)
-                                       for s in range(args.seeds)]
+                                per = [hole_errors(render.apply_sensor(rad, sensor, 100 + s), scene, truth, det,
+                                                   extra) for s in range(args.seeds)]
                                 r = summarise(per)
+                                r["render_sigma_px"] = extra
                             except EstimateError as exc:
                                 r = {"error": f"{type(exc).__name__}: {exc}"}
                             r.update(key=key, sensor=name, thickness_mm=thickness, tilt_deg=tilt, fx=fx,
