@@ -127,12 +127,14 @@ def _render(scene, spp, seed):
 
 # --------------------------------------------------------------------------- calibrations
 def calibration_trial(thickness_mm: float, k: int, args, extra_sigma_px: float = 0.0) -> Trial:
+    det = getattr(args, "calib_detector", "moment")
     return Trial({"kind": "calibration", "thickness_mm": thickness_mm, "views": args.views, "spp": args.spp,
-                  "v": 1, **({"extra_sigma_px": round(extra_sigma_px, 6)} if extra_sigma_px else {})},
+                  "v": 1, **({"extra_sigma_px": round(extra_sigma_px, 6)} if extra_sigma_px else {}),
+                  **({"calib_detector": det} if det != "moment" else {})},
                  seed=1000 * int(thickness_mm) + k)
 
 
-def calibration_views(thickness_mm: float, n_views: int, spp: int, seed: int):
+def calibration_views(thickness_mm: float, n_views: int, spp: int, seed: int, detector: str = "moment"):
     """``n_views`` rendered views (tilts spread over 10-45 degrees) with their
     detections and first edges; a view whose holes the calibration's chain
     cannot all edge (close neighbours at the steepest views of this small
@@ -144,8 +146,8 @@ def calibration_views(thickness_mm: float, n_views: int, spp: int, seed: int):
             s = draw_scenes(thickness_mm, [tilt], (650.0, 850.0), 1000 * seed + 50 * i + attempt)[0]
             frame = _render(s, spp, 10 * seed + 50 * i + attempt)
             try:
-                d = calib.detect_view(frame.image, plate, f"view{i}", x_axis_px=x_axis_px(s))
-                v = calib.edge_view(d)
+                d = calib.detect_view(frame.image, plate, f"view{i}", detector, x_axis_px=x_axis_px(s))
+                v = calib.edge_view(d, detector)
             except calib.CalibError:
                 continue
             scenes.append(s)
@@ -187,9 +189,10 @@ def run_calibration(trial: Trial, store: TrialStore, extra_sigma_px: float = 0.0
         return calib.Calibration.load(path)
     p = trial.params
     t0 = time.perf_counter()
-    scenes, dets, views = calibration_views(p["thickness_mm"], p["views"], p["spp"], trial.seed)
-    cal = calib.calibrate_detected(dets, calib.Plate(thickness_mm=p["thickness_mm"]), first_views=views,
-                                   extra_sigma_px=p.get("extra_sigma_px", 0.0))
+    detector = p.get("calib_detector", "moment")
+    scenes, dets, views = calibration_views(p["thickness_mm"], p["views"], p["spp"], trial.seed, detector)
+    cal = calib.calibrate_detected(dets, calib.Plate(thickness_mm=p["thickness_mm"]), edge_method=detector,
+                                   first_views=views, extra_sigma_px=p.get("extra_sigma_px", 0.0))
     seconds = time.perf_counter() - t0
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.json")
@@ -404,14 +407,19 @@ def main() -> None:
     ap.add_argument("--offset", action="store_true", help="characterise the edge offset")
     ap.add_argument("--offset-frames", type=int, default=3)
     ap.add_argument("--summary-only", action="store_true", help="tables from the stored records only")
+    ap.add_argument("--calib-detector", choices=("moment", "gradient"), default="moment",
+                    help="the calibrations' edge detector (the measured frames keep measure's default)")
+    ap.add_argument("--out", default=str(OUT), help="results file")
     ap.add_argument("--no-render-noise", action="store_true",
                     help="calibrate without the renderer's measured sampling noise in the noise model")
     args = ap.parse_args()
     store = TrialStore(STORE)
-    old = json.loads(OUT.read_text()) if OUT.is_file() else {}
+    out = Path(args.out)
+    old = json.loads(out.read_text()) if out.is_file() else {}
     result = {"run": run_record(), "setup": {"width": WIDTH, "height": HEIGHT, "fx": FX, "k1": K1, "spp": args.spp,
                                             "views": args.views, "calibrations": args.calibrations,
-                                            "frames": args.frames, "sensor": "ccd_1990"},
+                                            "frames": args.frames, "sensor": "ccd_1990",
+                                            "calib_detector": args.calib_detector},
               "plates": {}, "mc": old.get("mc", {}), "edge_offset": old.get("edge_offset", {})}
     rng = np.random.default_rng(7)
     all_records = []
@@ -456,7 +464,7 @@ def main() -> None:
             result["edge_offset"][f"{t:g}"] = offset_characterisation(t, args.spp, args.offset_frames)
     if all_records:
         result["all"] = coverage_table(all_records, rng)
-    atomic_write_text(OUT, json.dumps(result, indent=1) + "\n")
+    atomic_write_text(out, json.dumps(result, indent=1) + "\n")
     print_tables(result)
 
 
