@@ -1,5 +1,5 @@
 """The catalogue of bad input to :mod:`uncertainty` beyond the existing
-``tests/test_uncertainty_errors.py`` (points that are no ellipse's, ndig,
+``tests/uncertainty/test_errors.py`` (points that are no ellipse's, ndig,
 noise far too large): every case raises a typed ``uncertainty.UncertaintyError``
 with its reason, never a NaN, or records its fallback."""
 
