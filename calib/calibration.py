@@ -176,6 +176,13 @@ CAMERA_PARAMETERS = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "skew
 COVARIANCE_RTOL = 1e-9
 
 
+def _given(x) -> float | None:
+    """A statistic as JSON: its value, or null where it is not given (NaN:
+    e.g. a calibration read from an OpenCV file without it), never NaN."""
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
 def _to_jsonable(cal: Calibration) -> dict:
     return {
         "format": FORMAT,
@@ -187,11 +194,12 @@ def _to_jsonable(cal: Calibration) -> dict:
         "distortion_order": ["k1", "k2", "p1", "p2", "k3"],
         "std": cal.std,
         "views": [
-            {"name": n, "group": int(g), "rvec": np.asarray(r).tolist(), "tvec_mm": np.asarray(t).tolist(), "rms_px": float(e)}
+            {"name": n, "group": int(g), "rvec": np.asarray(r).tolist(), "tvec_mm": np.asarray(t).tolist(),
+             "rms_px": _given(e)}
             for n, g, r, t, e in zip(cal.view_names, cal.view_groups, cal.rvecs, cal.tvecs, cal.per_view_rms_px)
         ],
-        "rms_px": float(cal.rms_px),
-        "residual_sigma_px": float(cal.residual_sigma_px),
+        "rms_px": _given(cal.rms_px),
+        "residual_sigma_px": _given(cal.residual_sigma_px),
         "parameter_names": list(cal.parameter_names),
         "covariance": np.asarray(cal.covariance).tolist(),
         "info": cal.info,
@@ -233,6 +241,8 @@ class _Reader:
         return a
 
     def number(self, value, field: str, finite: bool = True) -> float:
+        if value is None and not finite:  # a statistic the file does not give (written as null)
+            return float("nan")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or (finite and not np.isfinite(value)):
             raise self.fail(field, f"must be a {'finite ' if finite else ''}number, got {value!r}")
         return float(value)

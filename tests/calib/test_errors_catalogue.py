@@ -10,6 +10,7 @@ import importlib
 import json
 import re
 
+import cv2
 import numpy as np
 import pytest
 
@@ -102,3 +103,18 @@ def test_calib_error_catalogue(tmp_path, case):
             call(tmp_path)
     else:
         assert expected(call(tmp_path)), case
+
+
+def test_a_calibration_without_its_statistics_writes_valid_json(tmp_path):
+    """An OpenCV file gives no residual statistics: they are read as not
+    given and written back as null, never as NaN (which is not JSON)."""
+    fs = cv2.FileStorage(str(tmp_path / "c.yaml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", np.array([[900.0, 0, 320], [0, 900, 240], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.zeros((5, 1)))
+    fs.write("image_width", 640)
+    fs.write("image_height", 480)
+    fs.release()
+    calib.Calibration.load(tmp_path / "c.yaml").save(tmp_path / "c.json")
+    doc = json.loads((tmp_path / "c.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert doc["rms_px"] is None and doc["residual_sigma_px"] is None
+    assert calib.Calibration.load(tmp_path / "c.json").K[0, 0] == 900.0
