@@ -81,7 +81,7 @@ def dask_client(scheduler: Any) -> Iterator[Any]:
         return
     if scheduler == "local":
         n = max(1, os.cpu_count() or 1)
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
             with Client(cluster) as client:
                 yield client
         return

@@ -91,7 +91,7 @@ def test_budget_killed_in_a_subprocess_resumes_to_the_same_tables(tmp_path, unin
 def test_budget_through_a_local_dask_cluster_gives_the_same_tables(tmp_path, uninterrupted):
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         run_budget(None, tmp_path, quick=True, scheduler=client, progress=False)
     assert _tables(tmp_path) == _tables(uninterrupted)

@@ -75,7 +75,7 @@ def test_dask_cluster_gives_the_same_results(tmp_path):
     from distributed import Client, LocalCluster
 
     trials = [Trial({"x": float(i)}, i) for i in range(6)]
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         results = run_trials(square, trials, TrialStore(tmp_path / "dask"), scheduler=client, progress=False)
     assert results == run_trials(square, trials, TrialStore(tmp_path / "sync"), scheduler="sync", progress=False)
