@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import importlib
 import json
-import re
 
 import cv2
 import numpy as np
 import pytest
 
 import calib
+from tests.support.catalogue import check_case
 
 NAMES = ["fx", "fy", "cx", "cy", "k1", "k2", "r0x", "r0y", "r0z", "t0x", "t0y", "t0z"]
 
@@ -97,12 +97,7 @@ CASES = {
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
 def test_calib_error_catalogue(tmp_path, case):
     call, expected = CASES[case]
-    if isinstance(expected, tuple):
-        error, fragment = expected
-        with pytest.raises(error, match=re.escape(fragment)):
-            call(tmp_path)
-    else:
-        assert expected(call(tmp_path)), case
+    check_case(case, lambda: call(tmp_path), expected)
 
 
 def test_a_calibration_without_its_statistics_writes_valid_json(tmp_path):

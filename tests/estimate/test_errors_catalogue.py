@@ -6,7 +6,6 @@ KeyError or a NaN), or returns a result that records its fallback or gap
 from __future__ import annotations
 
 import importlib
-import re
 import warnings
 
 import cv2
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 import estimate as E
+from tests.support.catalogue import check_case
 
 K = np.array([[1000.0, 0.0, 79.5], [0.0, 1000.0, 59.5], [0.0, 0.0, 1.0]])
 CAMERA = E.Camera(K)
@@ -165,10 +165,4 @@ def test_estimate_error_catalogue(case):
     call, expected = CASES[case]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        if isinstance(expected, tuple):
-            error, fragment = expected
-            with pytest.raises(error, match=re.escape(fragment)) as info:
-                call()
-            assert isinstance(info.value, E.EstimateError), type(info.value)
-        else:
-            assert expected(call()), case
+        check_case(case, call, expected, E.EstimateError)

@@ -5,7 +5,6 @@ its reason, or records the chain's fallbacks in the result's ``notes``."""
 from __future__ import annotations
 
 import importlib
-import re
 
 import cv2
 import numpy as np
@@ -14,6 +13,7 @@ import pytest
 import estimate
 import experiments
 from experiments.measure import measure_image, run_measure
+from tests.support.catalogue import check_case
 
 CAMERA = estimate.Camera(np.array([[1000.0, 0.0, 79.5], [0.0, 1000.0, 59.5], [0.0, 0.0, 1.0]]))
 TARGET = estimate.Target(rows=2, cols=3, thickness_mm=0.0)
@@ -80,9 +80,4 @@ CASES = {
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
 def test_experiments_error_catalogue(tmp_path, case):
     call, expected = CASES[case]
-    if isinstance(expected, tuple):
-        error, fragment = expected
-        with pytest.raises(error, match=re.escape(fragment)):
-            call(tmp_path)
-    else:
-        assert expected(call(tmp_path)), case
+    check_case(case, lambda: call(tmp_path), expected)
