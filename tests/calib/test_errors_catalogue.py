@@ -14,19 +14,11 @@ import numpy as np
 import pytest
 
 import calib
+from tests.support.calib_files import small_calibration
 from tests.support.catalogue import check_case
 
-NAMES = ["fx", "fy", "cx", "cy", "k1", "k2", "r0x", "r0y", "r0z", "t0x", "t0y", "t0z"]
-
-
 def _calibration() -> calib.Calibration:
-    cov = np.diag(np.full(12, 1e-4))
-    return calib.Calibration(
-        K=np.array([[950.25, 0.0, 160.1], [0.0, 949.75, 119.3], [0.0, 0.0, 1.0]]),
-        dist_coeffs=np.array([-0.121, 0.05, 0.0, 0.0, 0.0]), image_size=(320, 240),
-        rvecs=np.array([[3.0, 0.1, -0.2]]), tvecs=np.array([[-90.0, 70.0, 800.0]]), model="k1k2",
-        method="conics", parameter_names=list(NAMES), covariance=cov, per_view_rms_px=np.array([0.02]),
-        rms_px=0.02, view_names=["v0"], view_groups=[0], residual_sigma_px=1.1)
+    return small_calibration(full_covariance=False)
 
 
 def _saved(tmp_path, edit=None, raw=None):

@@ -12,22 +12,7 @@ import numpy as np
 import pytest
 
 import calib
-
-NAMES = ["fx", "fy", "cx", "cy", "k1", "k2", "r0x", "r0y", "r0z", "t0x", "t0y", "t0z"]
-
-
-def small_calibration() -> calib.Calibration:
-    """A calibration with one view and a full (camera and pose) covariance."""
-    rng = np.random.default_rng(0)
-    A = rng.normal(size=(12, 12))
-    cov = A @ A.T * 1e-4
-    return calib.Calibration(
-        K=np.array([[950.25, 0.0, 160.1], [0.0, 949.75, 119.3], [0.0, 0.0, 1.0]]),
-        dist_coeffs=np.array([-0.121, 0.05, 0.0, 0.0, 0.0]), image_size=(320, 240),
-        rvecs=np.array([[3.0, 0.1, -0.2]]), tvecs=np.array([[-90.0, 70.0, 800.0]]), model="k1k2",
-        method="conics", parameter_names=list(NAMES), covariance=cov, per_view_rms_px=np.array([0.02]),
-        rms_px=0.02, view_names=["v0"], view_groups=[0], residual_sigma_px=1.1)
-
+from tests.support.calib_files import NAMES, small_calibration
 
 def test_json_and_yaml_round_trips_keep_the_covariance(tmp_path):
     cal = small_calibration()
