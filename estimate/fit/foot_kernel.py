@@ -29,6 +29,18 @@ def _g(u, z0, z1, r0, k):
     return p * p + q * q - 1.0, -2.0 * (p * p / (u + k) + q * q / u)
 
 
+@numba.njit(cache=True, inline="always")
+def _narrow(x, lo, hi, g_lo, dg_lo, z0, z1, r0, k):
+    """The bracket [lo, hi] after a trial ``x`` (lo if ``x`` is outside it):
+    ``lo`` moves to ``x`` where G(x) >= 0 (within rounding), else ``hi`` does."""
+    if not (math.isfinite(x) and x > lo and x <= hi):
+        x = lo
+    g_x, dg_x = _g(x, z0, z1, r0, k)
+    if g_x >= -_G_ROUNDING:
+        return x, hi, g_x, dg_x
+    return lo, x, g_lo, dg_lo
+
+
 @numba.njit(cache=True)
 def root_u(z0, z1, r0):
     """Root u of Eberly's G for z0 >= 0, z1 > 0 (:mod:`estimate.fit.distance`)."""
@@ -38,35 +50,16 @@ def root_u(z0, z1, r0):
     g_lo, dg_lo = _g(lo, z0, z1, r0, k)
     g1, dg1 = _g(1.0, z0, z1, r0, k)
     for x in (1.0, 1.0 - g1 / dg1):
-        if not (math.isfinite(x) and x > lo and x <= hi):
-            x = lo
-        g_x, dg_x = _g(x, z0, z1, r0, k)
-        if g_x >= -_G_ROUNDING:
-            lo, g_lo, dg_lo = x, g_x, dg_x
-        else:
-            hi = x
+        lo, hi, g_lo, dg_lo = _narrow(x, lo, hi, g_lo, dg_lo, z0, z1, r0, k)
     for _ in range(_MAX_ITER):
         newton = lo - g_lo / dg_lo if dg_lo != 0 else math.inf
         if g_lo == 0 or newton - lo <= _EPS4 * lo or hi - lo <= _EPS4 * hi:
             break
         lo_before = lo
-        x = min(newton, hi)
-        if not (math.isfinite(x) and x > lo and x <= hi):
-            x = lo
-        g_x, dg_x = _g(x, z0, z1, r0, k)
-        if g_x >= -_G_ROUNDING:
-            lo, g_lo, dg_lo = x, g_x, dg_x
-        else:
-            hi = x
+        lo, hi, g_lo, dg_lo = _narrow(min(newton, hi), lo, hi, g_lo, dg_lo, z0, z1, r0, k)
         if hi > 2.0 * lo or lo == lo_before:
             x = math.sqrt(lo * hi) if hi > 2.0 * lo else 0.5 * (lo + hi)
-            if not (math.isfinite(x) and x > lo and x <= hi):
-                x = lo
-            g_x, dg_x = _g(x, z0, z1, r0, k)
-            if g_x >= -_G_ROUNDING:
-                lo, g_lo, dg_lo = x, g_x, dg_x
-            else:
-                hi = x
+            lo, hi, g_lo, dg_lo = _narrow(x, lo, hi, g_lo, dg_lo, z0, z1, r0, k)
     return lo
 
 
